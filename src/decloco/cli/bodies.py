@@ -1,0 +1,76 @@
+"""``decloco bodies list | show BODY | export BODY -o FILE.xml``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+from rich.console import Console
+from rich.markup import escape
+from rich.table import Table
+from rich.tree import Tree
+
+from decloco.atomic import atomic_write_text
+from decloco.bodies import build_model, export_xml, resolve_body, role, standard_body, standard_names
+from decloco.bodies.tree import Module
+
+
+def register(cli: click.Group) -> None:
+    cli.add_command(bodies)
+
+
+@click.group()
+def bodies() -> None:
+    """The 22 Revolve2 v1 standard bodies and your own body files."""
+
+
+@bodies.command("list")
+def list_bodies() -> None:
+    """Every standard body: hinges, bricks, mass and its role in the paper (train/test)."""
+    table = Table(title="Revolve2 v1 standard bodies")
+    for column, justify in (("body", "left"), ("hinges", "right"), ("bricks", "right"), ("mass (kg)", "right"), ("role", "left")):
+        table.add_column(column, justify=justify)
+    for name in standard_names():
+        body = standard_body(name)
+        table.add_row(name, str(body.num_hinges), str(body.num_bricks), f"{body.mass:.3f}", role(name))
+    Console().print(table)
+
+
+@bodies.command()
+@click.argument("body")
+def show(body: str) -> None:
+    """The module tree of BODY (a standard name or a .json/.toml body file), its counts and mass."""
+    resolved = resolve_body(body)
+    order = {path: index for index, path in enumerate(resolved.hinge_paths)}
+    tree = Tree(f"[bold]{resolved.name}[/bold]: core")
+
+    def add(branch: Tree, module: Module, path: tuple[str, ...]) -> None:
+        for face, child in module.children.items():
+            child_path = path + (face,)
+            label = f"{face}: {child.type}"
+            if child.rotation_deg:
+                label += f" (rotated {child.rotation_deg:g}°)"
+            if child.type == "hinge":
+                label += escape(f"  [hinge {order[child_path]}]")
+            add(branch.add(label), child, child_path)
+
+    add(tree, resolved.root, ())
+    console = Console()
+    console.print(tree)
+    model = build_model(resolved).model
+    console.print(
+        f"hinges {resolved.num_hinges}, bricks {resolved.num_bricks}, mass {resolved.mass:.3f} kg, "
+        f"rests with the core at z = {model.qpos0[2]:.4f} m, role: {role(resolved.name)}"
+    )
+
+
+@bodies.command()
+@click.argument("body")
+@click.option("-o", "--output", "output", required=True, type=click.Path(dir_okay=False, path_type=Path),
+              help="MJCF file to write.")
+@click.option("--no-torque-limit", is_flag=True, help="Lift the servo torque limit (the paper's MuJoCo 2.x ignored it).")
+def export(body: str, output: Path, no_torque_limit: bool) -> None:
+    """Write BODY as MJCF that plain MuJoCo loads."""
+    resolved = resolve_body(body)
+    atomic_write_text(output, export_xml(resolved, torque_limited=not no_torque_limit))
+    click.echo(f"wrote {output} ({resolved.name}: {resolved.num_hinges} hinges, {resolved.num_bricks} bricks)")

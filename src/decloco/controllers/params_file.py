@@ -1,0 +1,65 @@
+"""The params file (SPEC §3): one controller's parameters and the metadata to reproduce them.
+
+JSON: ``{"controller": "decloco"|"scn0"|"mlp4", "neighbours": 4, "sinusoids": 16,
+"params": [...], ...metadata}``. ``train`` writes the best solution as one; ``evaluate`` and
+``render`` read it. A wrong length or an unknown controller is refused with one clear line.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from decloco.controllers.networks import Controller, make_controller
+from decloco.atomic import atomic_write_text
+from decloco.errors import UserError
+
+
+def write_params(path: str | Path, controller: Controller, params: np.ndarray, **metadata) -> None:
+    """Write atomically (temporary file, then rename), so a crash never leaves half a file."""
+    params = np.asarray(params, dtype=np.float64).ravel()
+    if params.size != controller.num_params:
+        raise ValueError(f"{controller.name} has {controller.num_params} parameters, got {params.size}")
+    document = {
+        "controller": controller.name,
+        "neighbours": controller.neighbours,
+        "sinusoids": controller.sinusoids,
+        "hidden": controller.hidden,
+        "params": params.tolist(),
+        **metadata,
+    }
+    atomic_write_text(path, json.dumps(document, indent=1) + "\n")
+
+
+def read_params(path: str | Path) -> tuple[Controller, np.ndarray, dict]:
+    """(controller, params (num_params,), metadata) from a params file; UserError if it is not one."""
+    path = Path(path)
+    try:
+        document = json.loads(path.read_text())
+    except OSError as error:
+        raise UserError(f"{path}: cannot read the params file ({error.strerror or error})") from None
+    except json.JSONDecodeError as error:
+        raise UserError(f"{path}: not a params file (invalid JSON at line {error.lineno})") from None
+    if not isinstance(document, dict) or "controller" not in document or "params" not in document:
+        raise UserError(f"{path}: not a params file (needs \"controller\" and \"params\")")
+    try:
+        controller = make_controller(
+            document["controller"],
+            neighbours=document.get("neighbours"),
+            sinusoids=document.get("sinusoids", 16),
+            hidden=document.get("hidden", 16),
+        )
+    except UserError as error:
+        raise UserError(f"{path}: {error}") from None
+    params = document["params"]
+    if not isinstance(params, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in params):
+        raise UserError(f"{path}: \"params\" must be a list of numbers")
+    if len(params) != controller.num_params:
+        raise UserError(
+            f"{path}: {controller.name} with {controller.neighbours} neighbours takes "
+            f"{controller.num_params} parameters, the file has {len(params)}"
+        )
+    metadata = {k: v for k, v in document.items() if k not in ("controller", "neighbours", "sinusoids", "hidden", "params")}
+    return controller, np.asarray(params, dtype=np.float64), metadata

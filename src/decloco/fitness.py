@@ -1,0 +1,105 @@
+"""Fitness of (parameters, body) episodes and of a solution over several bodies (SPEC §4).
+
+With a_{t,j} the target of hinge j at control step t, n_J the number of hinges and dx the
+core's forward (x) displacement:
+
+- distance  D = w_d · dx²  (``distance = "squared"``, the paper's) or w_d · dx (``"forward"``)
+- movement  M = Σ_{t>w} Σ_j (a_{t,j} − a_{t−1,j})² / n_J, and M = 0.5 if it is 0
+- asymmetry σ_A = standard deviation over hinges of m_j = Σ_{t>w} (a_{t,j} − a_{t−1,j})²
+- F = D − w_m · M − w_a · σ_A
+
+where w (``movement_warmup``, in control steps, default 0) lets the first steps go unpenalised.
+A solution's fitness is the min (the paper) or the mean of F over its bodies. A diverged
+episode scores ``FITNESS_FLOOR``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from decloco.errors import UserError
+
+FITNESS_FLOOR = -1000.0
+STILL_MOVEMENT = 0.5  # the movement of a robot that never moves its joints
+DISTANCE_FORMS = ("squared", "forward")
+AGGREGATES = ("min", "mean")
+
+
+@dataclass(frozen=True)
+class FitnessConfig:
+    """The fitness formulation; the defaults are the paper's."""
+
+    distance_weight: float = 3.0
+    movement_weight: float = 1.0
+    asymmetry_weight: float = 1.0
+    distance: str = "squared"
+    aggregate: str = "min"
+    movement_warmup: int = 0
+
+    def __post_init__(self):
+        if self.distance not in DISTANCE_FORMS:
+            raise UserError(f"fitness.distance must be one of {', '.join(DISTANCE_FORMS)}, got {self.distance!r}")
+        if self.aggregate not in AGGREGATES:
+            raise UserError(f"fitness.aggregate must be one of {', '.join(AGGREGATES)}, got {self.aggregate!r}")
+        if isinstance(self.movement_warmup, bool) or not isinstance(self.movement_warmup, int) or self.movement_warmup < 0:
+            raise UserError(f"fitness.movement_warmup must be a whole number of control steps >= 0, got {self.movement_warmup!r}")
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def episode_terms(targets: np.ndarray, displacement_x: np.ndarray, diverged: np.ndarray,
+                  config: FitnessConfig = FitnessConfig()) -> dict[str, np.ndarray]:
+    """Per-episode terms for one body: distance, movement, asymmetry, fitness (each (episodes,)).
+
+    targets: (episodes x controls x hinges); displacement_x, diverged: (episodes,).
+    """
+    changes = np.diff(targets[:, config.movement_warmup:], axis=1) ** 2
+    per_hinge = changes.sum(axis=1)  # m_j: (episodes x hinges)
+    movement = per_hinge.sum(axis=1) / targets.shape[2]
+    movement = np.where(movement == 0.0, STILL_MOVEMENT, movement)
+    asymmetry = per_hinge.std(axis=1)
+    dx = np.asarray(displacement_x, dtype=np.float64)
+    distance = config.distance_weight * (dx**2 if config.distance == "squared" else dx)
+    fitness = distance - config.movement_weight * movement - config.asymmetry_weight * asymmetry
+    fitness = np.where(diverged, FITNESS_FLOOR, fitness)
+    return {"distance": distance, "movement": movement, "asymmetry": asymmetry, "fitness": fitness}
+
+
+def solution_fitness(per_body_fitness: np.ndarray, config: FitnessConfig = FitnessConfig()) -> np.ndarray:
+    """(solutions,) fitness over bodies from (bodies x solutions) episode fitness."""
+    per_body_fitness = np.asarray(per_body_fitness, dtype=np.float64)
+    if config.aggregate == "min":
+        return per_body_fitness.min(axis=0)
+    return per_body_fitness.mean(axis=0)
+
+
+@dataclass
+class Evaluation:
+    """Fitness of a batch of solutions on a set of bodies, with every term per body.
+
+    fitness: (solutions,) aggregated over bodies; bodies: per body name, a dict of
+    (solutions,) arrays: fitness, distance, movement, asymmetry, displacement_x, diverged.
+    """
+
+    fitness: np.ndarray
+    bodies: dict[str, dict[str, np.ndarray]]
+
+    @property
+    def floor_episodes(self) -> int:
+        """Episodes that diverged and got the fitness floor."""
+        return int(sum(terms["diverged"].sum() for terms in self.bodies.values()))
+
+
+def evaluate(engine, controller, params: np.ndarray, config: FitnessConfig = FitnessConfig(), **run_options) -> Evaluation:
+    """Run every solution (row of ``params``) on every body of ``engine`` and score it."""
+    per_body = {}
+    for episodes in engine.run(controller, params, **run_options):
+        terms = episode_terms(episodes.targets, episodes.displacement_x, episodes.diverged, config)
+        terms["displacement_x"] = episodes.displacement_x
+        terms["diverged"] = episodes.diverged
+        per_body[episodes.body_name] = terms
+    fitness = solution_fitness([terms["fitness"] for terms in per_body.values()], config)
+    return Evaluation(fitness=fitness, bodies=per_body)

@@ -1,0 +1,235 @@
+"""Batched closed-loop simulation: many episodes at the speed of MuJoCo's C rollout.
+
+For each body, all its episodes advance together one control period at a time: MuJoCo's
+``Rollout`` (persistent thread pool, one MjData per thread) steps every episode 17 physics
+steps, then one vectorised controller call computes every target of every hinge of every
+episode from the live sensor readings. Nothing in the loop is per episode or per hinge.
+
+The C rollout takes a solver warmstart in but does not hand the final one back. Starting each
+control period cold costs about 7 % (the constraint solver needs more iterations), so the
+engine passes the acceleration over the period's last step, (qvel_T - qvel_{T-1}) / dt, read
+from the states the rollout returns: the chunked loop then runs as fast as one open-loop
+rollout. An episode's result depends only on (body, parameters, config), whatever the thread
+count, batch size or order; a plain ``mj_step`` loop that sets ``qacc_warmstart`` the same way
+at each control step gives the same bits (tests/test_engine.py).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from decloco.bodies.geometry import HINGE_RANGE
+from decloco.bodies.mjcf import CORE_SENSOR_SIZE, HINGE_SENSOR_SIZE, TIMESTEP, RobotModel
+from decloco.controllers.networks import STATE_SIZE, Controller
+
+FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
+CTRL = mujoco.mjtState.mjSTATE_CTRL.value
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Episode length and control period (SPEC §2) and the servo torque limit switch."""
+
+    seconds: float = 6.0
+    control_period: int = 17
+    torque_limited: bool = True
+
+    @property
+    def steps(self) -> int:
+        """Physics steps in an episode."""
+        return round(self.seconds / TIMESTEP)
+
+    @property
+    def num_controls(self) -> int:
+        """Control steps in an episode (6 s: 353; the last holds for the 16 steps left)."""
+        return math.ceil(self.steps / self.control_period)
+
+
+@dataclass
+class BodyEpisodes:
+    """What one body's episodes produced: all that fitness and reporting need.
+
+    targets: (episodes x num_controls x hinges) clipped targets sent at each control step.
+    core_start: (3,) core position at t = 0; core_end: (episodes x 3) at the end.
+    diverged: (episodes,) True where the state went non-finite or MuJoCo reset it.
+    states: (episodes x num_controls + 1 x nstate) full physics state at each control step
+        and at the end, only when asked for (video, tests).
+    """
+
+    body_name: str
+    targets: np.ndarray
+    core_start: np.ndarray
+    core_end: np.ndarray
+    diverged: np.ndarray
+    states: np.ndarray | None = None
+
+    @property
+    def displacement_x(self) -> np.ndarray:
+        return self.core_end[:, 0] - self.core_start[0]
+
+
+def default_threads() -> int:
+    """The machine's cores available to this process."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+class Engine:
+    """Runs batches of closed-loop episodes on a fixed set of robot models.
+
+    Use as a context manager (it owns MuJoCo's thread pool)::
+
+        with Engine(robots, threads=2) as engine:
+            results = engine.run(controller, params)   # one BodyEpisodes per robot
+    """
+
+    def __init__(self, robots: Sequence[RobotModel], *, config: SimulationConfig = SimulationConfig(),
+                 threads: int | None = None):
+        self.robots = list(robots)
+        self.config = config
+        self.threads = default_threads() if threads is None else int(threads)
+        if self.threads < 1:
+            raise ValueError(f"threads must be at least 1, got {threads}")
+        # nthread=0 runs on the calling thread: no pool to hand work to for a single thread.
+        self._pool = rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
+        self.chunk_size = 1
+        self._datas = [[mujoco.MjData(r.model) for _ in range(self.threads)] for r in self.robots]
+        self._initial = [_initial_readings(r) for r in self.robots]
+
+    def __enter__(self) -> "Engine":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.close()
+            self._pool = None
+
+    def run(self, controller: Controller, params: np.ndarray, *, record_states: bool = False,
+            initial_states: Sequence[np.ndarray] | None = None,
+            target_noise: Sequence[np.ndarray] | None = None) -> list[BodyEpisodes]:
+        """Simulate every row of ``params`` (episodes x controller.num_params) on every robot.
+
+        initial_states: per robot, (episodes x nstate) start states instead of rest (e.g. a yaw).
+        target_noise: per robot, (episodes x num_controls x hinges) added to targets before clipping.
+        """
+        params = np.atleast_2d(np.asarray(params, dtype=np.float64))
+        prepared = controller.prepare(params, self.config.num_controls)
+        return [
+            self._run_body(
+                index, controller, prepared, len(params), record_states,
+                None if initial_states is None else initial_states[index],
+                None if target_noise is None else target_noise[index],
+            )
+            for index in range(len(self.robots))
+        ]
+
+    def _run_body(self, index, controller, prepared, episodes, record_states, start, noise) -> BodyEpisodes:
+        robot = self.robots[index]
+        model, datas = robot.model, self._datas[index]
+        rest_state, rest_sensors, core_start = self._initial[index]
+        config = self.config
+        hinges, period, controls = robot.num_hinges, config.control_period, config.num_controls
+        inputs = np.concatenate(
+            [np.arange(hinges)[:, None], robot.body.hinge_neighbours(controller.neighbours)], axis=1
+        )
+
+        state = np.tile(rest_state, (episodes, 1)) if start is None else np.array(start, dtype=np.float64)
+        if start is not None:
+            sensors = _sensors_at(model, state)
+        else:
+            sensors = np.tile(rest_sensors, (episodes, 1))
+        models = [model] * episodes
+        warmstart = np.zeros((episodes, model.nv))
+        qvel = slice(1 + model.nq, 1 + model.nq + model.nv)  # state = [time, qpos, qvel, ...]
+        buffers: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        observation = np.empty((episodes, hinges, STATE_SIZE))
+        x = np.empty((episodes, hinges, controller.neighbours + 1, STATE_SIZE))
+        targets = np.empty((episodes, controls, hinges))
+        diverged = np.zeros(episodes, dtype=bool)
+        states = np.empty((episodes, controls + 1, state.shape[1])) if record_states else None
+
+        done = 0
+        for step in range(controls):
+            nstep = min(period, config.steps - done)
+            if nstep not in buffers:
+                buffers[nstep] = (
+                    np.empty((episodes, nstep, model.nu)),
+                    np.empty((episodes, nstep, state.shape[1])),
+                    np.empty((episodes, nstep, model.nsensordata)),
+                )
+            control, state_out, sensor_out = buffers[nstep]
+            _observe(sensors, core_start, observation)
+            np.take(observation, inputs, axis=1, out=x)
+            action = controller.targets(prepared, x.reshape(episodes, hinges, -1), step)
+            if noise is not None:
+                action = np.clip(action + noise[:, step], -HINGE_RANGE, HINGE_RANGE)
+            bad = ~np.isfinite(action).all(axis=1)
+            if bad.any():
+                diverged |= bad
+                action[bad] = 0.0
+            targets[:, step] = action
+            control[:] = action[:, None, :]
+            if states is not None:
+                states[:, step] = state
+            self._pool.rollout(
+                models, datas, state, control, skip_checks=True, nstep=nstep, control_spec=CTRL,
+                initial_warmstart=warmstart, state=state_out, sensordata=sensor_out, chunk_size=self.chunk_size,
+            )
+            done += nstep
+            previous_qvel = state_out[:, -2, qvel] if nstep > 1 else state[:, qvel]
+            np.subtract(state_out[:, -1, qvel], previous_qvel, out=warmstart)
+            warmstart /= TIMESTEP
+            np.copyto(state, state_out[:, -1])
+            sensors = sensor_out[:, -1]
+            # MuJoCo resets an episode whose acceleration blew up (its clock restarts at 0).
+            broken = ~np.isfinite(state).all(axis=1) | (np.abs(state[:, 0] - done * TIMESTEP) > TIMESTEP / 2)
+            if broken.any():
+                diverged |= broken
+                state[broken] = rest_state
+                warmstart[broken] = 0.0
+                sensors = sensors.copy()
+                sensors[broken] = rest_sensors
+        if states is not None:
+            states[:, controls] = state
+        core_end = state[:, 1:4].copy()  # state = [time, qpos (free joint x y z first), ...]
+        core_end[diverged] = core_start
+        return BodyEpisodes(robot.body.name, targets, core_start.copy(), core_end, diverged, states)
+
+
+def _initial_readings(robot: RobotModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(rest state, sensor readings at rest, core start position) of a robot."""
+    state = robot.initial_state()
+    return state, _sensors_at(robot.model, state[None])[0], robot.core_start()
+
+
+def _sensors_at(model: mujoco.MjModel, states: np.ndarray) -> np.ndarray:
+    """(episodes x nsensordata) readings at the given full physics states (outside the hot loop)."""
+    data = mujoco.MjData(model)
+    readings = np.empty((len(states), model.nsensordata))
+    for row, state in enumerate(states):
+        mujoco.mj_setState(model, data, state, FULLPHYSICS)
+        mujoco.mj_forward(model, data)
+        readings[row] = data.sensordata
+    return readings
+
+
+def _observe(sensors: np.ndarray, core_start: np.ndarray, out: np.ndarray) -> None:
+    """Fill ``out`` (episodes x hinges x 7) with each moved body's position relative to the
+    core's start and its quaternion in the paper's [x, y, z, w] order, from raw sensors."""
+    episodes, hinges = out.shape[:2]
+    raw = sensors[:, CORE_SENSOR_SIZE:].reshape(episodes, hinges, HINGE_SENSOR_SIZE)
+    np.subtract(raw[..., 0:3], core_start, out=out[..., 0:3])
+    out[..., 3:6] = raw[..., 4:7]
+    out[..., 6] = raw[..., 3]
