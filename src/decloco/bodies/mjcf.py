@@ -50,10 +50,6 @@ class RobotModel:
         mujoco.mj_getState(self.model, data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         return state
 
-    def core_start(self) -> np.ndarray:
-        """(3,) world position of the core at t = 0."""
-        return self.model.qpos0[:3].copy()
-
 
 def build_spec(body: Body, *, torque_limited: bool = True) -> mujoco.MjSpec:
     """The MjSpec of ``body`` on a flat floor, resting with its lowest point on the ground."""

@@ -58,7 +58,7 @@ def show(body: str) -> None:
     console = Console()
     console.print(tree)
     model = build_model(resolved).model
-    console.print(
+    click.echo(
         f"hinges {resolved.num_hinges}, bricks {resolved.num_bricks}, mass {resolved.mass:.3f} kg, "
         f"rests with the core at z = {model.qpos0[2]:.4f} m, role: {role(resolved.name)}"
     )

@@ -57,7 +57,7 @@ class BodyEpisodes:
     """What one body's episodes produced: all that fitness and reporting need.
 
     targets: (episodes x num_controls x hinges) clipped targets sent at each control step.
-    core_start: (3,) core position at t = 0; core_end: (episodes x 3) at the end.
+    core_start, core_end: (episodes x 3) core position at t = 0 and at the end.
     diverged: (episodes,) True where the state went non-finite or MuJoCo reset it.
     states: (episodes x num_controls + 1 x nstate) full physics state at each control step
         and at the end, only when asked for (video, tests).
@@ -72,7 +72,7 @@ class BodyEpisodes:
 
     @property
     def displacement_x(self) -> np.ndarray:
-        return self.core_end[:, 0] - self.core_start[0]
+        return self.core_end[:, 0] - self.core_start[:, 0]
 
 
 def default_threads() -> int:
@@ -138,7 +138,7 @@ class Engine:
     def _run_body(self, index, controller, prepared, episodes, record_states, start, noise) -> BodyEpisodes:
         robot = self.robots[index]
         model, datas = robot.model, self._datas[index]
-        rest_state, rest_sensors, core_start = self._initial[index]
+        rest_state, rest_sensors = self._initial[index]
         config = self.config
         hinges, period, controls = robot.num_hinges, config.control_period, config.num_controls
         inputs = np.concatenate(
@@ -146,10 +146,8 @@ class Engine:
         )
 
         state = np.tile(rest_state, (episodes, 1)) if start is None else np.array(start, dtype=np.float64)
-        if start is not None:
-            sensors = _sensors_at(model, state)
-        else:
-            sensors = np.tile(rest_sensors, (episodes, 1))
+        sensors = np.tile(rest_sensors, (episodes, 1)) if start is None else _sensors_at(model, state)
+        core_start = state[:, 1:4].copy()  # state = [time, qpos (free joint x y z first), ...]
         models = [model] * episodes
         warmstart = np.zeros((episodes, model.nv))
         qvel = slice(1 + model.nq, 1 + model.nq + model.nv)  # state = [time, qpos, qvel, ...]
@@ -203,15 +201,15 @@ class Engine:
                 sensors[broken] = rest_sensors
         if states is not None:
             states[:, controls] = state
-        core_end = state[:, 1:4].copy()  # state = [time, qpos (free joint x y z first), ...]
-        core_end[diverged] = core_start
-        return BodyEpisodes(robot.body.name, targets, core_start.copy(), core_end, diverged, states)
+        core_end = state[:, 1:4].copy()
+        core_end[diverged] = core_start[diverged]
+        return BodyEpisodes(robot.body.name, targets, core_start, core_end, diverged, states)
 
 
-def _initial_readings(robot: RobotModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(rest state, sensor readings at rest, core start position) of a robot."""
+def _initial_readings(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
+    """(rest state, sensor readings at rest) of a robot."""
     state = robot.initial_state()
-    return state, _sensors_at(robot.model, state[None])[0], robot.core_start()
+    return state, _sensors_at(robot.model, state[None])[0]
 
 
 def _sensors_at(model: mujoco.MjModel, states: np.ndarray) -> np.ndarray:
@@ -226,10 +224,14 @@ def _sensors_at(model: mujoco.MjModel, states: np.ndarray) -> np.ndarray:
 
 
 def _observe(sensors: np.ndarray, core_start: np.ndarray, out: np.ndarray) -> None:
-    """Fill ``out`` (episodes x hinges x 7) with each moved body's position relative to the
-    core's start and its quaternion in the paper's [x, y, z, w] order, from raw sensors."""
+    """Fill ``out`` (episodes x hinges x 7) with each moved body's position relative to its
+    episode's core start (episodes x 3) and its quaternion in the paper's [x, y, z, w] order.
+
+    Sensor readings from a rollout step are computed at the start of that step (as in any
+    ``mj_step`` loop that reads ``sensordata``), so a control step sees the pose of 1 ms before.
+    """
     episodes, hinges = out.shape[:2]
     raw = sensors[:, CORE_SENSOR_SIZE:].reshape(episodes, hinges, HINGE_SENSOR_SIZE)
-    np.subtract(raw[..., 0:3], core_start, out=out[..., 0:3])
+    np.subtract(raw[..., 0:3], core_start[:, None, :], out=out[..., 0:3])
     out[..., 3:6] = raw[..., 4:7]
     out[..., 6] = raw[..., 3]
