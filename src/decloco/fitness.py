@@ -95,6 +95,9 @@ class Evaluation:
 
 def evaluate(engine, controller, params: np.ndarray, config: FitnessConfig = FitnessConfig(), **run_options) -> Evaluation:
     """Run every solution (row of ``params``) on every body of ``engine`` and score it."""
+    names = [robot.body.name for robot in engine.robots]
+    if len(set(names)) != len(names):
+        raise ValueError(f"bodies must have distinct names, got {names}")
     per_body = {}
     for episodes in engine.run(controller, params, **run_options):
         terms = episode_terms(episodes.targets, episodes.displacement_x, episodes.diverged, config)

@@ -4,7 +4,9 @@ One MuJoCo body per rigid part: the core (with the frames of the hinges on it) a
 active hinge, the part that hinge moves (its two servo boxes and the bricks and hinge frames
 rigidly attached beyond it). Hinge ``i`` in canonical order is joint ``hinge{i}``, moves body
 ``hinge{i}`` and is driven by actuator ``servo{i}``. Sensors give the engine what it reads at
-every control step: the core position, then each moved body's position and quaternion.
+every control step: the core position, then each moved body's frame position (its joint
+anchor) and quaternion. They read the body frame (``xbody``): a ``body`` frame sensor would
+read the inertial frame, whose orientation follows the principal axes, not the module.
 """
 
 from __future__ import annotations
@@ -100,7 +102,7 @@ def _unplaced_spec(body: Body, *, torque_limited: bool) -> mujoco.MjSpec:
     )
     spec.add_sensor(
         name="core_pos", type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
-        objtype=mujoco.mjtObj.mjOBJ_BODY, objname="core",
+        objtype=mujoco.mjtObj.mjOBJ_XBODY, objname="core",
     )
 
     builder = _Builder(spec, torque_limited)
@@ -166,7 +168,7 @@ def _add_module(builder: _Builder, parent, module: Module, attachment) -> None:
     servo.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE if builder.torque_limited else mujoco.mjtLimited.mjLIMITED_FALSE
     servo.forcerange = [-g.SERVO_EFFORT, g.SERVO_EFFORT]
     for sensor_type in (mujoco.mjtSensor.mjSENS_FRAMEPOS, mujoco.mjtSensor.mjSENS_FRAMEQUAT):
-        spec.add_sensor(type=sensor_type, objtype=mujoco.mjtObj.mjOBJ_BODY, objname=f"hinge{index}")
+        spec.add_sensor(type=sensor_type, objtype=mujoco.mjtObj.mjOBJ_XBODY, objname=f"hinge{index}")
     child = module.children.get("attachment")
     if child is not None:
         child_pos = np.array([g.HINGE_CHILD_ATTACHMENT - local, 0.0, 0.0])

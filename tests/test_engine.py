@@ -1,0 +1,171 @@
+"""The batched closed-loop engine: live observations, equality with a plain mj_step loop,
+determinism, and divergence handling."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+
+from decloco.bodies import build_model, standard_body
+from decloco.bodies.mjcf import RobotModel
+from decloco.controllers import Controller, make_controller
+from decloco.fitness import FITNESS_FLOOR, evaluate
+from decloco.simulation import Engine, SimulationConfig
+
+SHORT = SimulationConfig(seconds=0.3)  # 300 steps: 18 control steps, the last one 11 steps long
+
+
+@pytest.fixture(scope="module")
+def spider():
+    return build_model(standard_body("spider"))
+
+
+def random_params(controller, rows, seed=0, scale=0.5):
+    return np.random.default_rng(seed).uniform(-scale, scale, (rows, controller.num_params))
+
+
+@dataclasses.dataclass(frozen=True)
+class InputProbe(Controller):
+    """DecLoco that also records the inputs it is given at control step 0."""
+
+    seen: list = dataclasses.field(default_factory=list, compare=False)
+
+    def targets(self, prepared, x, t):
+        if t == 0:
+            self.seen.append(x.copy())
+        return super().targets(prepared, x, t)
+
+
+def test_observation_of_a_hand_posed_model_equals_the_pose_set(spider):
+    """Core moved to (1, 2), front hip (hinge 0, a yaw joint) turned by 0.5 rad: the knee
+    (hinge 1) swings round the hip, and positions are relative to the core's start."""
+    theta = 0.5
+    state = spider.initial_state()
+    state[1:3] = [1.0, 2.0]  # core x, y (state = [time, qpos...])
+    state[1 + 7] = theta  # hinge 0 angle
+    probe = InputProbe(name="decloco", neighbours=4)
+    with Engine([spider], config=SimulationConfig(seconds=0.017), threads=1) as engine:
+        engine.run(probe, np.zeros((1, probe.num_params)), initial_states=[state[None]])
+    own = probe.seen[0][0, :, :7]  # each hinge's own state: (hinges x 7)
+
+    hip_anchor = np.array([0.079025, 0.0, 0.0])
+    np.testing.assert_allclose(own[0, :3], hip_anchor, atol=1e-12)
+    knee = hip_anchor + 0.146561 * np.array([np.cos(theta), np.sin(theta), 0.0])
+    np.testing.assert_allclose(own[1, :3], knee, atol=1e-6)
+    # The hip body is Rx(90°) then Ry(theta); the knee body is Rz(theta) ([x, y, z, w] order).
+    c, s = np.sqrt(0.5), np.sqrt(0.5)
+    C, S = np.cos(theta / 2), np.sin(theta / 2)
+    np.testing.assert_allclose(own[0, 3:], [s * C, c * S, s * S, c * C], atol=1e-12)
+    np.testing.assert_allclose(own[1, 3:], [0.0, 0.0, S, C], atol=1e-12)
+    # Neighbour slots hold the neighbours' own states (hinge 1's first neighbour is hinge 0).
+    np.testing.assert_array_equal(probe.seen[0][0, 1, 7:14], own[0])
+
+
+def plain_loop(robot: RobotModel, controller, params_row, config):
+    """One episode with mj_step, the controller fed by hand-decoded sensors at every control step."""
+    model = robot.model
+    data = mujoco.MjData(model)
+    mujoco.mj_setState(model, data, robot.initial_state(), mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    mujoco.mj_forward(model, data)
+    start = data.qpos[:3].copy()
+    hinges = robot.num_hinges
+    inputs = np.concatenate([np.arange(hinges)[:, None], robot.body.hinge_neighbours(controller.neighbours)], axis=1)
+    prepared = controller.prepare(params_row[None], config.num_controls)
+    targets = []
+    done = 0
+    for step in range(config.num_controls):
+        own = np.empty((hinges, 7))
+        for j in range(hinges):
+            base = 3 + 7 * j
+            own[j, :3] = data.sensordata[base : base + 3] - start
+            w, x, y, z = data.sensordata[base + 3 : base + 7]
+            own[j, 3:] = [x, y, z, w]
+        action = controller.targets(prepared, own[inputs].reshape(1, hinges, -1), step)[0]
+        targets.append(action)
+        data.ctrl[:] = action
+        for _ in range(min(config.control_period, config.steps - done)):
+            previous_qvel = data.qvel.copy()
+            mujoco.mj_step(model, data)
+            done += 1
+        # The engine's warmstart for the next control period (see engine.py).
+        data.qacc_warmstart[:] = (data.qvel - previous_qvel) / model.opt.timestep
+    return np.array(targets), data.qpos[:3].copy()
+
+
+@pytest.mark.parametrize("name", ["decloco", "mlp4"])
+def test_closed_loop_batch_equals_a_plain_mj_step_loop(spider, name):
+    controller = make_controller(name)
+    params = random_params(controller, 3)
+    with Engine([spider], config=SHORT, threads=2) as engine:
+        (episodes,) = engine.run(controller, params)
+    for row in range(3):
+        targets, core_end = plain_loop(spider, controller, params[row], SHORT)
+        np.testing.assert_array_equal(episodes.targets[row], targets)
+        np.testing.assert_array_equal(episodes.core_end[row], core_end)
+    assert not np.allclose(episodes.targets[:, 1:], episodes.targets[:, :-1])  # the joints did move
+
+
+def test_results_do_not_depend_on_threads_batch_size_or_order(spider):
+    controller = make_controller("decloco")
+    params = random_params(controller, 5, seed=3)
+    with Engine([spider], config=SHORT, threads=1) as engine:
+        (alone,) = engine.run(controller, params)
+    with Engine([spider], config=SHORT, threads=2) as engine:
+        (together,) = engine.run(controller, params)
+        (subset,) = engine.run(controller, params[[4, 1]])
+    for result in (together,):
+        np.testing.assert_array_equal(result.targets, alone.targets)
+        np.testing.assert_array_equal(result.core_end, alone.core_end)
+    np.testing.assert_array_equal(subset.targets, alone.targets[[4, 1]])
+    np.testing.assert_array_equal(subset.core_end, alone.core_end[[4, 1]])
+
+
+def test_results_do_not_depend_on_the_process(spider):
+    script = (
+        "import numpy as np\n"
+        "from decloco.bodies import build_model, standard_body\n"
+        "from decloco.controllers import make_controller\n"
+        "from decloco.simulation import Engine, SimulationConfig\n"
+        "c = make_controller('decloco')\n"
+        "p = np.random.default_rng(3).uniform(-0.5, 0.5, (2, c.num_params))\n"
+        "with Engine([build_model(standard_body('spider'))], config=SimulationConfig(seconds=0.3), threads=1) as e:\n"
+        "    (r,) = e.run(c, p)\n"
+        "print(' '.join(v.hex() for v in r.core_end.ravel()))\n"
+    )
+    output = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True).stdout.split()
+    controller = make_controller("decloco")
+    with Engine([spider], config=SHORT, threads=2) as engine:
+        (here,) = engine.run(controller, random_params(controller, 2, seed=3))
+    assert output == [v.hex() for v in here.core_end.ravel()]
+
+
+def test_an_unstable_model_gets_the_fitness_floor_not_an_exception(spider):
+    unstable = build_model(dataclasses.replace(standard_body("spider"), name="unstable"), torque_limited=False)
+    unstable.model.actuator_gainprm[:, 0] = 1e9  # servos far too stiff for a 1 ms step
+    unstable.model.actuator_biasprm[:, 1] = -1e9
+    controller = make_controller("decloco")
+    with Engine([spider, unstable], config=SHORT, threads=2) as engine:
+        result = evaluate(engine, controller, random_params(controller, 2))
+    assert result.bodies["spider"]["diverged"].tolist() == [False, False]
+    assert np.all(result.bodies["spider"]["fitness"] > FITNESS_FLOOR)
+    assert result.bodies["unstable"]["diverged"].tolist() == [True, True]
+    assert result.fitness.tolist() == [FITNESS_FLOOR, FITNESS_FLOOR]  # the min over bodies
+    assert result.floor_episodes == 2
+
+
+def test_episode_length_and_recorded_states(spider):
+    config = SimulationConfig()
+    assert (config.steps, config.num_controls) == (6000, 353)
+    controller = make_controller("scn0")
+    with Engine([spider], config=SHORT, threads=1) as engine:
+        (episodes,) = engine.run(controller, random_params(controller, 2), record_states=True)
+    assert episodes.targets.shape == (2, SHORT.num_controls, 8)
+    assert episodes.states.shape[:2] == (2, SHORT.num_controls + 1)
+    np.testing.assert_allclose(episodes.states[0, :-1, 0], np.arange(SHORT.num_controls) * 0.017)
+    assert episodes.states[0, -1, 0] == pytest.approx(0.3)
+    np.testing.assert_array_equal(episodes.states[:, -1, 1:4], episodes.core_end)
