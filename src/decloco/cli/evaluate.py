@@ -1,0 +1,137 @@
+"""``decloco evaluate RUN_DIR|PARAMS_FILE`` and ``decloco evaluate --random N``."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import click
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from decloco.bodies import TRAIN_BODIES
+from decloco.controllers import CONTROLLER_NAMES, make_controller
+from decloco.errors import UserError
+from decloco.fitness import FitnessConfig
+from decloco.reporting.evaluation import GROUP_TITLES, GROUPS, Report, evaluate_solutions, random_params, select_bodies
+from decloco.reporting.runs import load_solution
+from decloco.simulation import SimulationConfig
+
+
+def register(cli: click.Group) -> None:
+    cli.add_command(evaluate)
+
+
+@click.command()
+@click.argument("source", required=False, metavar="RUN_DIR|PARAMS_FILE")
+@click.option("--random", "random_count", type=int, metavar="N",
+              help="Evaluate N random parameter vectors, uniform in (-1, 1), instead of a file.")
+@click.option("--controller", type=click.Choice(CONTROLLER_NAMES),
+              help="With --random: the controller to draw for (default decloco).")
+@click.option("--bodies", metavar="train|test|all|NAME,...",
+              help="Bodies to evaluate, comma-separated (default: train,test for a solution; train for --random).")
+@click.option("--repeats", type=int, default=1, show_default=True,
+              help="Episodes per (solution, body), run as one batch; their spread shows determinism.")
+@click.option("--noise", type=float, metavar="SIGMA",
+              help="Random initial yaw and N(0, SIGMA) joint-target noise, different per repeat.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of --random and of --noise.")
+@click.option("--seconds", type=float, help="Episode length (default: the run's, or 6 s).")
+@click.option("--threads", type=int, help="Simulation threads (default: all cores).")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of tables.")
+def evaluate(source, random_count, controller, bodies, repeats, noise, seed, seconds, threads, as_json) -> None:
+    """Fitness, its terms, displacement and speed per body, with training vs test effect sizes."""
+    if (source is None) == (random_count is None):
+        raise UserError("evaluate: give either RUN_DIR|PARAMS_FILE or --random N")
+    if source is not None:
+        solution = load_solution(source)
+        if controller is not None and controller != solution.controller.name:
+            raise UserError(f"{solution.path}: holds {solution.controller.name} parameters, not {controller}")
+        chosen, params = solution.controller, solution.params[None]
+        simulation, fitness, training = solution.simulation, solution.fitness, solution.training_bodies
+        title = f"{solution.path} ({chosen.name}" + (
+            f", generation {solution.generation})" if solution.generation is not None else ")"
+        )
+        bodies = bodies or "train,test"
+    else:
+        chosen = make_controller(controller or "decloco")
+        params = random_params(chosen, random_count, seed)
+        simulation, fitness, training = SimulationConfig(), FitnessConfig(), TRAIN_BODIES
+        title = f"{random_count} random {chosen.name} solutions (seed {seed})"
+        bodies = bodies or "train"
+    if seconds is not None:
+        if not (seconds > 0 and math.isfinite(seconds)):
+            raise UserError(f"--seconds must be a positive number, got {seconds}")
+        simulation = SimulationConfig(seconds=seconds, control_period=simulation.control_period,
+                                      torque_limited=simulation.torque_limited)
+    if threads is not None and threads < 1:
+        raise UserError(f"--threads must be at least 1, got {threads}")
+    report = evaluate_solutions(
+        chosen, params, select_bodies(bodies, training), simulation=simulation, fitness=fitness,
+        training=training, repeats=repeats, noise=noise, seed=seed, threads=threads,
+    )
+    if as_json:
+        click.echo(json.dumps(report.to_json()))
+    else:
+        print_report(report, title, wide_console())
+
+
+def print_report(report: Report, title: str, console: Console) -> None:
+    """One table per evaluation, bodies grouped training / test / other, then the group statistics."""
+    many = report.solutions > 1
+    episode = f"{report.simulation.seconds:g} s episodes, {report.repeats} repeat{'s' * (report.repeats > 1)}"
+    if report.noise is not None:
+        episode += f", noise σ {report.noise:g} and random yaw (seed {report.seed})"
+    table = Table(title=f"{title}\n{episode}" + (f"\nmean over {report.solutions} solutions" if many else ""))
+    for column in ("body", "hinges", "fitness", "distance", "movement", "asymmetry",
+                   "displacement (m)", "speed (m/s)", "σ fitness", "σ displ. (m)", "diverged"):
+        table.add_column(column, justify="left" if column == "body" else "right")
+    first = True
+    for group in GROUPS:
+        members = report.group(group)
+        if not members:
+            continue
+        if not first:
+            table.add_section()
+        first = False
+        table.add_row(f"[bold]{GROUP_TITLES[group]}[/bold]")
+        for body in members:
+            diverged = int(body.terms["diverged"].sum())
+            table.add_row(
+                body.name, str(body.num_hinges),
+                *(f"{body.mean(term).mean():.4f}" for term in ("fitness", "distance", "movement", "asymmetry")),
+                f"{body.mean('displacement_x').mean():+.4f}", f"{body.mean('speed').mean():+.4f}",
+                f"{body.spread('fitness').mean():.3g}", f"{body.spread('displacement_x').mean():.3g}",
+                f"{diverged}/{body.terms['diverged'].size}" if diverged else "0",
+            )
+    console.print(table)
+    aggregate = f"{report.fitness_config.aggregate} over these {len(report.bodies)} bodies"
+    if many:
+        f = report.fitness
+        console.print(f"fitness ({aggregate}): best {f.max():.4f}, median {np.median(f):.4f}, "
+                      f"mean {f.mean():.4f}, worst {f.min():.4f}")
+    else:
+        console.print(f"fitness ({aggregate}): {report.fitness[0]:.4f}")
+    if report.effect_sizes:
+        for term, label in (("fitness", "fitness"), ("displacement_x", "displacement")):
+            c = report.effect_sizes[term]
+            console.print(f"effect size of {label}, test vs training (n = {c.n_test} vs {c.n_train}): "
+                          f"Cohen's d {_number(c.cohens_d)}, Cliff's δ {_number(c.cliffs_delta)}")
+        console.print(f"generalisation ratio (test / training mean displacement): {_number(report.generalisation)}")
+    else:
+        console.print("effect size: needs both training and test bodies (e.g. --bodies train,test)")
+    largest = max(float(body.spread("fitness").max()) for body in report.bodies.values())
+    if report.repeats > 1:
+        verdict = " (deterministic)" if largest == 0.0 else ""
+        console.print(f"largest fitness spread over {report.repeats} repeats: {largest:.3g}{verdict}")
+
+
+def wide_console() -> Console:
+    """A console for tables: the terminal's width, or 160 columns when writing to a file or pipe
+    (rich's 80 would cut the numbers)."""
+    console = Console()
+    return console if console.is_terminal else Console(width=160)
+
+
+def _number(value: float) -> str:
+    return "n/a" if not math.isfinite(value) else f"{value:+.3f}"
