@@ -1,0 +1,84 @@
+"""``decloco plot RUN_DIR... [--out DIR]``: the paper's Figures 6, 7a, 7b and 8, PNG and PDF."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import click
+
+from decloco.errors import UserError
+from decloco.reporting import figures
+from decloco.reporting.evaluation import evaluate_solutions, select_bodies
+from decloco.reporting.runs import load_run
+
+
+def register(cli: click.Group) -> None:
+    cli.add_command(plot)
+
+
+@click.command()
+@click.argument("runs", nargs=-1, required=True, metavar="RUN_DIR...")
+@click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), default=Path("figures"),
+              show_default=True, help="Folder for the figures: one subfolder per run, Fig. 8 at the top.")
+@click.option("--repeats", type=int, default=3, show_default=True,
+              help="Episodes per body behind the error bars of Fig. 7a.")
+@click.option("--noise", type=float, metavar="SIGMA", help="Evaluate with random yaw and N(0, SIGMA) target noise.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of --noise.")
+@click.option("--bodies", default="all", show_default=True, metavar="train|test|all|NAME,...",
+              help="Bodies that best.json is re-run on (Fig. 7a keeps the training and test ones).")
+@click.option("--threads", type=int, help="Simulation threads (default: all cores).")
+def plot(runs, out, repeats, noise, seed, bodies, threads) -> None:
+    """Fitness kinetics (Fig. 6), per-body fitness (7a), training vs test (7b), every body's
+    displacement, and all runs on one symlog axis labelled by controller (Fig. 8).
+
+    Figures 7a, 7b and the displacement chart re-run each run's best.json on every body.
+    """
+    if threads is not None and threads < 1:
+        raise UserError(f"--threads must be at least 1, got {threads}")
+    loaded = [load_run(path) for path in runs]  # every run checked before anything is drawn
+    folders = _unique_names([run.name for run in loaded])
+    written: list[Path] = []
+    for run, folder in zip(loaded, folders):
+        best = run.best
+        label = f"{run.name} ({run.controller_name})"
+        written += figures.save_figure(figures.kinetics_figure(run.generations, f"Fitness kinetics: {label}"),
+                                       out / folder / "fig6_kinetics")
+        report = evaluate_solutions(
+            best.controller, best.params[None], select_bodies(bodies, best.training_bodies),
+            simulation=best.simulation, fitness=best.fitness, training=best.training_bodies,
+            repeats=repeats, noise=noise, seed=seed, threads=threads,
+        )
+        paper = _subset(report, [b.name for b in report.bodies.values() if b.group in ("train", "test")])
+        written += figures.save_figure(figures.per_body_figure(paper, f"Fitness per body: {label}"),
+                                       out / folder / "fig7a_per_body")
+        written += figures.save_figure(figures.groups_figure(report, f"Training vs test bodies: {label}"),
+                                       out / folder / "fig7b_train_test")
+        written += figures.save_figure(figures.displacement_figure(report, f"Forward displacement: {label}"),
+                                       out / folder / "displacement_per_body")
+    labels = _curve_labels(loaded)
+    curves = [(text, run.controller_name, run.generations) for text, run in zip(labels, loaded)]
+    written += figures.save_figure(figures.ablation_figure(curves), out / "fig8_ablation")
+    for path in written:
+        click.echo(f"wrote {path}")
+
+
+def _subset(report, names):
+    """The same report restricted to some bodies (its statistics do not change)."""
+    return replace(report, bodies={name: report.bodies[name] for name in names})
+
+
+def _unique_names(names: list[str]) -> list[str]:
+    """Folder names, with -2, -3... on runs whose directories share a name."""
+    seen: dict[str, int] = {}
+    unique = []
+    for name in names:
+        seen[name] = seen.get(name, 0) + 1
+        unique.append(name if seen[name] == 1 else f"{name}-{seen[name]}")
+    return unique
+
+
+def _curve_labels(runs) -> list[str]:
+    """Each run by its controller; the run's name added where two runs share a controller."""
+    controllers = [run.controller_name for run in runs]
+    return [name if controllers.count(name) == 1 else f"{name} ({run.name})" for name, run in zip(controllers, runs)]

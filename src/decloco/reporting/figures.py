@@ -1,0 +1,143 @@
+"""The paper's figures (SPEC §6): fitness kinetics (Fig. 6), per-body fitness (Fig. 7a), training
+vs test boxplots (Fig. 7b), ablation curves (Fig. 8), and every body's forward displacement.
+
+Each function returns a matplotlib ``Figure`` drawn on an Agg canvas (no pyplot, no global
+state, no display needed); ``save_figure`` writes it as PNG and PDF.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Patch
+
+from decloco.reporting.evaluation import GROUP_TITLES, GROUPS, Report
+from decloco.reporting.runs import running_best, running_worst
+
+GROUP_COLOURS = {"train": "#1f77b4", "test": "#ff7f0e", "other": "#7f7f7f"}
+CONTROLLER_COLOURS = {"decloco": "#1f77b4", "scn0": "#2ca02c", "mlp4": "#d62728"}
+SYMLOG_THRESHOLD = 1.0  # fitness terms are O(1): linear within ±1, logarithmic beyond
+
+
+def kinetics_figure(generations: dict[str, np.ndarray], title: str) -> Figure:
+    """Fig. 6: median fitness per generation; band from the worst to the best fitness seen so far."""
+    figure, axes = _figure()
+    x = generations["generation"]
+    best, worst = running_best(generations), running_worst(generations)
+    axes.fill_between(x, worst, best, color="#1f77b4", alpha=0.2, label="worst to best seen so far")
+    axes.plot(x, generations["median"], color="#1f77b4", linewidth=1.8, label="median of the generation")
+    axes.plot(x, best, color="#1f77b4", linewidth=0.8, linestyle="--", label="best so far")
+    axes.set(xlabel="generation", ylabel="fitness", title=title)
+    _fitness_scale(axes, np.concatenate([best, worst]))
+    axes.legend(loc="lower right")
+    return figure
+
+
+def ablation_figure(curves: Sequence[tuple[str, str, dict[str, np.ndarray]]]) -> Figure:
+    """Fig. 8: several runs on one symlog axis. curves: (label, controller name, generations)."""
+    figure, axes = _figure()
+    palette = iter(["#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#ff7f0e"] * 8)
+    used: set[str] = set()
+    for label, controller, generations in curves:
+        # The paper's three controllers keep their colours; a second run of one gets a new colour.
+        colour = CONTROLLER_COLOURS.get(controller) if controller not in used else None
+        colour = colour or next(palette)
+        used.add(controller)
+        x = generations["generation"]
+        axes.fill_between(x, running_worst(generations), running_best(generations), color=colour, alpha=0.12)
+        axes.plot(x, generations["median"], color=colour, linewidth=1.8, label=f"{label}: median")
+        axes.plot(x, running_best(generations), color=colour, linewidth=0.8, linestyle="--", label=f"{label}: best so far")
+    axes.set_yscale("symlog", linthresh=SYMLOG_THRESHOLD)
+    axes.set(xlabel="generation", ylabel="fitness (symlog)",
+             title="Fitness kinetics by controller (band: worst to best seen so far)")
+    axes.legend(loc="best", fontsize="small")
+    return figure
+
+
+def per_body_figure(report: Report, title: str) -> Figure:
+    """Fig. 7a: fitness per body (mean over repeats), error bars one standard deviation over repeats."""
+    bodies = list(report.bodies.values())
+    figure, axes = _figure(width=max(6.4, 0.5 * len(bodies) + 2))
+    means = [body.mean("fitness").mean() for body in bodies]
+    spreads = [body.spread("fitness").mean() for body in bodies]
+    axes.bar(range(len(bodies)), means, yerr=spreads, capsize=4,
+             color=[GROUP_COLOURS[body.group] for body in bodies], edgecolor="black", linewidth=0.5)
+    axes.axhline(0.0, color="black", linewidth=0.6)
+    axes.set_xticks(range(len(bodies)), [body.name for body in bodies], rotation=45 if len(bodies) > 8 else 0,
+                    ha="right" if len(bodies) > 8 else "center")
+    axes.set(xlabel="body", ylabel=f"fitness (mean ± sd over {report.repeats} repeats)", title=title)
+    _group_legend(axes, {body.group for body in bodies})
+    return figure
+
+
+def groups_figure(report: Report, title: str) -> Figure:
+    """Fig. 7b: boxplots of per-body fitness, training vs test (and the other bodies, if evaluated)."""
+    figure, axes = _figure()
+    groups = [group for group in GROUPS if report.group(group)]
+    samples = [np.concatenate([body.mean("fitness") for body in report.group(group)]) for group in groups]
+    boxes = axes.boxplot(samples, patch_artist=True, widths=0.5, medianprops={"color": "black"})
+    axes.set_xticks(range(1, len(groups) + 1),
+                    [f"{GROUP_TITLES[g]} bodies (n = {len(report.group(g))})" for g in groups])
+    for patch, group in zip(boxes["boxes"], groups):
+        patch.set_facecolor(GROUP_COLOURS[group])
+        patch.set_alpha(0.5)
+    for index, (group, values) in enumerate(zip(groups, samples), start=1):
+        jitter = np.linspace(-0.08, 0.08, len(values)) if len(values) > 1 else np.zeros(1)
+        axes.scatter(index + jitter, values, color=GROUP_COLOURS[group], edgecolor="black", zorder=3, s=24,
+                     label=f"one {GROUP_TITLES[group]} body")
+    comparison = report.effect_sizes.get("fitness")
+    if comparison is not None:
+        title += f"\ntest vs training: Cohen's d {comparison.cohens_d:+.2f}, Cliff's δ {comparison.cliffs_delta:+.2f}"
+    axes.set(xlabel="body set", ylabel="fitness (per body, mean over repeats)", title=title)
+    axes.legend(loc="best", fontsize="small")
+    return figure
+
+
+def displacement_figure(report: Report, title: str) -> Figure:
+    """Forward (x) displacement of every evaluated body, error bars over repeats, coloured by set."""
+    bodies = list(report.bodies.values())
+    figure, axes = _figure(width=max(6.4, 0.45 * len(bodies) + 2))
+    means = [body.mean("displacement_x").mean() for body in bodies]
+    spreads = [body.spread("displacement_x").mean() for body in bodies]
+    axes.bar(range(len(bodies)), means, yerr=spreads, capsize=3,
+             color=[GROUP_COLOURS[body.group] for body in bodies], edgecolor="black", linewidth=0.5)
+    axes.axhline(0.0, color="black", linewidth=0.6)
+    axes.set_xticks(range(len(bodies)), [body.name for body in bodies], rotation=60, ha="right")
+    axes.set(xlabel="body", ylabel=f"forward displacement in {report.simulation.seconds:g} s (m)", title=title)
+    _group_legend(axes, {body.group for body in bodies})
+    return figure
+
+
+def save_figure(figure: Figure, stem: str | Path) -> list[Path]:
+    """Write ``stem``.png and ``stem``.pdf; returns both paths."""
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    paths = [stem.with_suffix(".png"), stem.with_suffix(".pdf")]
+    for path in paths:
+        figure.savefig(path, dpi=150)
+    return paths
+
+
+def _figure(width: float = 6.4, height: float = 4.4):
+    figure = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = figure.subplots()
+    axes.grid(True, alpha=0.3)
+    return figure, axes
+
+
+def _fitness_scale(axes, values: np.ndarray) -> None:
+    """Symlog when the range spans orders of magnitude (e.g. a −1000 floor episode), else linear."""
+    finite = values[np.isfinite(values)]
+    if finite.size and np.abs(finite).max() > 100 * SYMLOG_THRESHOLD:
+        axes.set_yscale("symlog", linthresh=SYMLOG_THRESHOLD)
+        axes.set_ylabel("fitness (symlog)")
+
+
+def _group_legend(axes, present: set[str]) -> None:
+    axes.legend(handles=[Patch(facecolor=GROUP_COLOURS[g], edgecolor="black", label=f"{GROUP_TITLES[g]} bodies")
+                         for g in GROUPS if g in present], loc="best")

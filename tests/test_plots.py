@@ -1,0 +1,75 @@
+"""``decloco plot``: every figure is written as a non-blank PNG and a PDF, from fake run directories."""
+
+from __future__ import annotations
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from test_reporting import make_run
+
+PER_RUN = ("fig6_kinetics", "fig7a_per_body", "fig7b_train_test", "displacement_per_body")
+
+
+@pytest.fixture(scope="module")
+def plotted(tmp_path_factory):
+    """Two runs (DecLoco and SCN-0) plotted once; every test reads the figures."""
+    from decloco.cli import main
+
+    root = tmp_path_factory.mktemp("plots")
+    runs = [make_run(root / "a", controller="decloco", generations=8, seconds=0.1),
+            make_run(root / "b", controller="scn0", generations=6, seconds=0.1, seed=1)]
+    out = root / "figures"
+    try:
+        main(["plot", *map(str, runs), "--out", str(out), "--repeats", "2", "--threads", "2",
+              "--bodies", "train,test,park"])
+    except SystemExit as exit_:
+        assert not exit_.code
+    return out
+
+
+def _assert_not_blank(path):
+    image = iio.imread(path)
+    assert image.ndim == 3 and image.shape[0] > 200 and image.shape[1] > 200
+    colours = image[..., :3].astype(np.int64) @ np.array([1 << 16, 1 << 8, 1])
+    background = (colours == colours.flat[0]).mean()
+    assert background < 0.95, f"{path} is {background:.0%} one colour"
+    assert len(np.unique(colours)) > 20
+
+
+@pytest.mark.parametrize("name", PER_RUN)
+@pytest.mark.parametrize("run", ["a", "b"])
+def test_each_run_gets_every_figure_as_a_non_blank_png_and_a_pdf(plotted, run, name):
+    _assert_not_blank(plotted / run / f"{name}.png")
+    assert (plotted / run / f"{name}.pdf").read_bytes().startswith(b"%PDF")
+
+
+def test_the_ablation_figure_puts_all_runs_on_one_axis(plotted):
+    _assert_not_blank(plotted / "fig8_ablation.png")
+    assert (plotted / "fig8_ablation.pdf").read_bytes().startswith(b"%PDF")
+
+
+def test_the_displacement_chart_covers_all_22_bodies(tmp_path):
+    from decloco.controllers import make_controller
+    from decloco.reporting.evaluation import evaluate_solutions, select_bodies
+    from decloco.reporting.figures import displacement_figure
+    from decloco.simulation import SimulationConfig
+
+    controller = make_controller("decloco")
+    report = evaluate_solutions(controller, np.zeros(controller.num_params), select_bodies("all"),
+                                simulation=SimulationConfig(seconds=0.05), threads=2)
+    figure = displacement_figure(report, "all bodies")
+    labels = [label.get_text() for label in figure.axes[0].get_xticklabels()]
+    assert len(labels) == 22 and "park" in labels and "babya" in labels
+
+
+def test_figures_are_labelled(plotted):
+    from decloco.reporting import figures
+    from decloco.reporting.runs import load_run
+
+    run = load_run(plotted.parent / "a")
+    axes = figures.kinetics_figure(run.generations, "t").axes[0]
+    assert axes.get_xlabel() == "generation" and "fitness" in axes.get_ylabel()
+    assert axes.get_legend() is not None
+    axes = figures.ablation_figure([("decloco", "decloco", run.generations)]).axes[0]
+    assert axes.get_yscale() == "symlog" and axes.get_legend() is not None
