@@ -29,8 +29,10 @@ def register(cli: click.Group) -> None:
               help="Bodies that best.json is re-run on (Fig. 7a keeps the training and test ones).")
 @click.option("--threads", type=int, help="Simulation threads (default: all cores).")
 def plot(runs, out, repeats, noise, seed, bodies, threads) -> None:
-    """Fitness kinetics (Fig. 6), per-body fitness (7a), training vs test (7b), every body's
-    displacement, and all runs on one symlog axis labelled by controller (Fig. 8).
+    """The paper's figures: fitness kinetics, per-body fitness, training vs test, ablations.
+
+    Per run: fitness kinetics (Figure 6), per-body fitness (7a), training vs test boxplots (7b)
+    and every body's displacement; then all runs on one symlog axis by controller (Figure 8).
 
     Figures 7a, 7b and the displacement chart re-run each run's best.json on every body.
     """

@@ -28,7 +28,7 @@ def register(cli: click.Group) -> None:
 @click.option("--fps", type=float, default=30.0, show_default=True, help="Frames per second.")
 @click.option("--threads", type=int, default=1, show_default=True, help="Simulation threads.")
 def render(source, body, output, seconds, size, fps, threads) -> None:
-    """Film SOURCE's controller on BODY, headless, from a camera that follows the robot."""
+    """Film a solution on BODY, headless, from a camera that follows the robot."""
     from decloco.reporting.video import render_video  # sets up headless OpenGL: only when filming
 
     solution = load_solution(source)
