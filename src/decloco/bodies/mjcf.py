@@ -182,7 +182,8 @@ def _add_scene(spec: mujoco.MjSpec) -> None:
         rgb1=[0.22, 0.25, 0.3], rgb2=[0.3, 0.33, 0.38], mark=mujoco.mjtMark.mjMARK_EDGE,
         markrgb=[0.8, 0.8, 0.8], width=300, height=300,
     )
-    grid = spec.add_material(name="grid", texrepeat=[10, 10], reflectance=0.1)
+    # texuniform: repeats per metre, so the checks are 0.25 m and centimetres of motion show.
+    grid = spec.add_material(name="grid", texrepeat=[2, 2], texuniform=True, reflectance=0.1)
     grid.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
     spec.worldbody.add_geom(
         name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[20.0, 20.0, 0.05], material="grid",
