@@ -1,0 +1,78 @@
+"""``decloco bench``: the closed-loop engine against MuJoCo's open-loop rollout, same episodes."""
+
+from __future__ import annotations
+
+import json
+
+import click
+from rich.console import Console
+from rich.table import Table
+
+from decloco.bodies import build_model, resolve_body
+from decloco.simulation import default_threads
+from decloco.simulation.bench import MIN_PAIRS, WORKLOADS, PairedTiming, run_bench
+
+
+def register(cli: click.Group) -> None:
+    cli.add_command(bench)
+
+
+@click.command()
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of tables.")
+@click.option("--episodes", type=int, default=64, show_default=True, help="Episodes run together.")
+@click.option("--threads", type=int, help="Threads of both the engine and the rollout (default: all cores).")
+@click.option("--seconds", type=float, default=6.0, show_default=True, help="Episode length.")
+@click.option("--body", default="spider", show_default=True, help="A standard body or a body file.")
+@click.option("--workload", type=click.Choice(WORKLOADS), default="decloco", show_default=True,
+              help="decloco: random DecLoco parameters (evaluate --random); sine: Revolve2's sine brain.")
+@click.option("--pairs", type=int, default=5, show_default=True,
+              help=f"Interleaved (engine, rollout) pairs timed (at least {MIN_PAIRS}); the median ratio is reported.")
+@click.option("--scaling/--no-scaling", default=None,
+              help="Also time over thread counts and over 16, 64, 254 episodes (default: on for tables, off for --json).")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the decloco workload's parameters.")
+@click.option("--no-torque-limit", is_flag=True, help="Lift the servo torque limit (as Revolve2's model has none).")
+def bench(as_json, episodes, threads, seconds, body, workload, pairs, scaling, seed, no_torque_limit) -> None:
+    """Physics steps per second of the closed-loop engine and of MuJoCo's open-loop rollout
+    replaying the same episodes (same body, controls, start states and threads), interleaved."""
+    robot = build_model(resolve_body(body), torque_limited=not no_torque_limit)
+    cores = default_threads()
+    threads = cores if threads is None else threads
+    scaling = (not as_json) if scaling is None else scaling
+    console = Console(stderr=True)
+    report = run_bench(
+        robot, workload_name=workload, episodes=episodes, threads=threads, seconds=seconds, pairs=pairs,
+        scaling=scaling, seed=seed, cores=cores,
+        progress=None if as_json else (lambda message: console.print(f"[dim]timing {message}[/dim]")),
+    )
+    if as_json:
+        click.echo(json.dumps(report.as_dict()))
+        return
+    machine = report.machine
+    out = Console()
+    out.print(
+        f"{robot.body.name}, workload {workload}, {seconds:g} s episodes, "
+        f"torque limit {'on' if robot.torque_limited else 'off'}; {machine['cpu']}, {machine['cores']} cores, "
+        f"MuJoCo {machine['mujoco']}, load {machine['load_1min_before']:.2f} before, "
+        f"{machine['load_1min_after']:.2f} after"
+    )
+    main = report.main
+    out.print(_table("engine vs open-loop rollout, physics steps/s", [main]))
+    out.print(
+        f"ratio = engine / rollout of the pair with the median ratio, of {len(main.ratios)} interleaved pairs; "
+        f"{main.mean_contacts:.2f} contacts per step; the two left each core within "
+        f"{main.max_end_difference_m:.1e} m of each other"
+    )
+    if report.threads_scaling:
+        out.print(_table(f"scaling with threads ({episodes} episodes)", report.threads_scaling))
+        out.print(_table(f"scaling with episodes ({threads} threads)", report.episodes_scaling))
+
+def _table(title: str, rows: list[PairedTiming]) -> Table:
+    table = Table(title=title)
+    for column in ("episodes", "threads", "engine", "rollout", "ratio", "ratio range", "pairs"):
+        table.add_column(column, justify="right")
+    for row in rows:
+        table.add_row(
+            str(row.episodes), str(row.threads), f"{row.engine_steps_per_s:,.0f}", f"{row.rollout_steps_per_s:,.0f}",
+            f"{row.ratio:.3f}", f"{min(row.ratios):.3f}-{max(row.ratios):.3f}", str(len(row.ratios)),
+        )
+    return table
