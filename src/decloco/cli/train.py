@@ -1,0 +1,172 @@
+"""``decloco train``: learn one controller for the training bodies with PGPE + ClipUp.
+
+    decloco train [--preset paper|quick|smoke] [--config FILE] [--controller decloco|scn0|mlp4]
+                  [--bodies a,b,...] [--generations N] [--popsize N] [--seed S] [--threads N]
+                  [--out RUN_DIR] [--resume RUN_DIR] [--ray-address ADDR] [--actors N]
+"""
+
+from __future__ import annotations
+
+import datetime
+import math
+import time
+from pathlib import Path
+
+import click
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+from decloco.controllers import CONTROLLER_NAMES
+from decloco.errors import UserError
+from decloco.evolution import PRESETS, GenerationStats, Observer, RunInfo, load_config
+
+# Flags that set a [run] key, and the key.
+RUN_FLAGS = {"controller": "controller", "bodies": "bodies", "generations": "generations", "popsize": "popsize",
+             "seed": "seed", "threads": "threads", "actors": "actors"}
+RESUME_FLAGS = ("generations", "threads", "actors", "ray_address")  # what a resumed run may change
+
+
+def register(cli: click.Group) -> None:
+    cli.add_command(train_command)
+
+
+@click.command("train")
+@click.option("--preset", type=click.Choice(PRESETS), default=None,
+              help="Settings to start from: paper (254 x 400, the paper's), quick, smoke. Default: paper.")
+@click.option("--config", "config_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Your own TOML file: its values override the preset's, key by key within each section.")
+@click.option("--controller", type=click.Choice(CONTROLLER_NAMES), default=None, help="The controller to train.")
+@click.option("--bodies", default=None, metavar="A,B,...", help="Training bodies: standard names or body files.")
+@click.option("--generations", type=int, default=None, help="Generations (with --resume: the total to reach).")
+@click.option("--popsize", type=int, default=None, help="Population size (even: symmetric sampling).")
+@click.option("--seed", type=int, default=None, help="Seed of everything random in the run.")
+@click.option("--threads", type=int, default=None, help="Simulation threads (0: every core; per actor: cores // actors).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Run directory to create (default: runs/<preset>-<controller>-<time>).")
+@click.option("--resume", "resume_dir", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Continue the run in this directory exactly where its checkpoint left it.")
+@click.option("--ray-address", default=None, metavar="ADDR",
+              help="Join this Ray cluster (default: $RAY_ADDRESS, else a private local one). Needs --actors.")
+@click.option("--actors", type=int, default=None, help="Ray actors evaluating the population (0: none).")
+def train_command(preset, config_file, controller, bodies, generations, popsize, seed, threads, out, resume_dir,
+                  ray_address, actors) -> None:
+    """Train one controller, shared by every hinge, on the training bodies; write a run directory."""
+    given = {"preset": preset, "config": config_file, "controller": controller, "bodies": bodies,
+             "generations": generations, "popsize": popsize, "seed": seed, "threads": threads, "out": out,
+             "ray_address": ray_address, "actors": actors}
+    from decloco.evolution.runner import resume, train  # loads torch and EvoTorch: only when training
+
+    display = ProgressDisplay(Console())
+    if resume_dir is not None:
+        fixed = [name for name, value in given.items() if value is not None and name not in RESUME_FLAGS]
+        if fixed:
+            flags = ", ".join("--" + name.replace("_", "-") for name in fixed)
+            raise UserError(f"--resume continues {resume_dir} with its own settings: {flags} cannot change them "
+                            "(only --generations, --threads, --actors, --ray-address can)")
+        resume(resume_dir, generations=generations, threads=threads, actors=actors, ray_address=ray_address,
+               observers=(display,))
+        return
+
+    overrides = {key: given[flag] for flag, key in RUN_FLAGS.items() if given[flag] is not None}
+    if "bodies" in overrides:
+        overrides["bodies"] = [name.strip() for name in overrides["bodies"].split(",") if name.strip()]
+    try:
+        config = load_config(preset=preset or "paper", config_file=config_file,
+                             overrides={"run": overrides} if overrides else None)
+    except UserError as error:
+        raise _named_after_flag(error, overrides) from None
+    if out is None:
+        out = default_run_directory(preset or "paper", config_file, config.run.controller)
+    train(config, out, ray_address=ray_address, observers=(display,))
+
+
+def default_run_directory(preset: str, config_file: Path | None, controller: str) -> Path:
+    """runs/<preset or config file>-<controller>-<time>, made unique if that name is taken."""
+    stem = config_file.stem if config_file is not None else preset
+    base = Path("runs") / f"{stem}-{controller}-{datetime.datetime.now():%Y%m%d-%H%M%S}"
+    path, count = base, 1
+    while path.exists():
+        count += 1
+        path = base.with_name(f"{base.name}-{count}")
+    return path
+
+
+def _named_after_flag(error: UserError, overrides: dict) -> UserError:
+    """A config error about a key set by a flag names the flag too."""
+    message = str(error)
+    for key in overrides:
+        if message.startswith(f"[run] {key} ") or message.startswith(f"[run] {key}:"):
+            return UserError(f"--{key}: {message}")
+    return error
+
+
+def _clock(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "?"
+    return str(datetime.timedelta(seconds=round(seconds)))
+
+
+class ProgressDisplay(Observer):
+    """A rich progress bar per generation on a terminal; one plain line per generation otherwise."""
+
+    def __init__(self, console: Console):
+        self.console = console
+        self.progress: Progress | None = None
+        self.task = None
+        self.session_seconds = 0.0
+        self.session_generations = 0
+        self.started_at = 0.0
+
+    def started(self, info: RunInfo) -> None:
+        run = info.config.run
+        self.info = info
+        self.started_at = time.perf_counter()
+        if info.done >= info.total:
+            return
+        threads = f"{info.engine_threads} threads in {info.where}" if info.engine_threads else info.where
+        action = f"resuming at generation {info.done + 1}" if info.done else "training"
+        self.console.print(
+            f"{action} {run.controller} on {', '.join(b.name for b in info.config.bodies())}: popsize {run.popsize}, "
+            f"{info.total} generations, seed {run.seed}, {threads} -> {info.path}",
+            highlight=False, soft_wrap=True,
+        )
+        if self.console.is_terminal:
+            self.progress = Progress(
+                TextColumn("generation"), MofNCompleteColumn(), BarColumn(),
+                TextColumn("best {task.fields[best]}  median {task.fields[median]}  "
+                           "{task.fields[speed]} steps/s  left {task.fields[left]}"),
+                console=self.console, transient=False,
+            )
+            self.progress.start()
+            self.task = self.progress.add_task("train", total=info.total, completed=info.done,
+                                               best="-", median="-", speed="-", left="?")
+
+    def generation(self, stats: GenerationStats) -> None:
+        self.session_seconds += stats.wall_seconds
+        self.session_generations += 1
+        left = (self.info.total - stats.generation) * self.session_seconds / self.session_generations
+        fields = dict(best=f"{stats.best:.4g}", median=f"{stats.median:.4g}",
+                      speed=f"{stats.steps_per_second:,.0f}", left=_clock(left))
+        if self.progress is not None:
+            self.progress.update(self.task, completed=stats.generation, **fields)
+        else:
+            floor = f"  floor episodes {stats.floor_episodes}" if stats.floor_episodes else ""
+            self.console.print(
+                f"generation {stats.generation}/{self.info.total}  best {fields['best']}  median {fields['median']}  "
+                f"best ever {stats.best_ever:.4g}  {fields['speed']} steps/s  {stats.wall_seconds:.1f} s  "
+                f"left {fields['left']}{floor}", highlight=False, soft_wrap=True,
+            )
+
+    def finished(self, info: RunInfo, completed: bool) -> None:
+        if self.progress is not None:
+            self.progress.stop()
+        if completed:
+            if self.session_generations == 0:
+                self.console.print(f"nothing to do: {info.path} already has its {info.total} generations "
+                                   "(pass --generations to go further)", highlight=False, soft_wrap=True)
+                return
+            self.console.print(f"done in {_clock(time.perf_counter() - self.started_at)}: best solution in "
+                               f"{info.path / 'best.json'}", highlight=False, soft_wrap=True)
+        else:
+            Console(stderr=True).print(f"stopped; continue with: decloco train --resume {info.path}",
+                                       highlight=False, soft_wrap=True)

@@ -1,0 +1,299 @@
+"""A training run's settings: four TOML sections, checked whole before anything runs.
+
+A preset (``src/decloco/presets/{paper,quick,smoke}.toml``) holds every setting; a user's own
+TOML file (``--config``) overrides it key by key within each section it names; command-line
+flags override both. The result is checked once: an unknown section or key, a value of the
+wrong type, an unknown body or controller, a non-positive count, an odd population with
+symmetric sampling, each is one ``UserError`` line that names the key.
+
+Sections::
+
+    [run]         controller, neighbours, sinusoids, hidden, bodies, generations, popsize,
+                  seed, threads, actors, checkpoint_every, read_best_at
+    [simulation]  -> decloco.simulation.SimulationConfig(**section)
+    [fitness]     -> decloco.fitness.FitnessConfig(**section)
+    [optimizer]   radius_init, max_speed, center_learning_rate, momentum,
+                  stdev_learning_rate, ranking, symmetric, init_low, init_high
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import asdict, dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from decloco.bodies import Body, resolve_body, standard_names
+from decloco.controllers import CONTROLLER_NAMES, Controller, make_controller
+from decloco.errors import UserError
+from decloco.fitness import FitnessConfig
+from decloco.simulation import SimulationConfig
+
+PRESETS = ("paper", "quick", "smoke")
+SECTIONS = ("run", "simulation", "fitness", "optimizer")
+RANKINGS = ("centered", "linear", "nes", "normalized", "raw")  # evotorch.tools.ranking.rankers
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """What to train and for how long. threads 0: every core; actors 0: no Ray actors."""
+
+    controller: str = "decloco"
+    neighbours: int = 4
+    sinusoids: int = 16
+    hidden: int = 16
+    bodies: tuple[str, ...] = ("babya", "insect", "spider", "ant")
+    generations: int = 400
+    popsize: int = 254
+    seed: int = 0
+    threads: int = 0
+    actors: int = 0
+    checkpoint_every: int = 1
+    read_best_at: int = 150
+
+
+@dataclass(frozen=True)
+class OptimizerConfig:
+    """PGPE with ClipUp (SPEC §5); the defaults are the paper's (σ0 2.5, vmax σ0/15, α vmax/2)."""
+
+    radius_init: float = 2.5
+    max_speed: float = 2.5 / 15
+    center_learning_rate: float = 2.5 / 15 / 2
+    momentum: float = 0.9
+    stdev_learning_rate: float = 0.1
+    ranking: str = "centered"
+    symmetric: bool = True
+    init_low: float = -1.0
+    init_high: float = 1.0
+
+
+@dataclass(frozen=True)
+class Config:
+    """Every setting of a run; ``as_dict`` gives the four sections as plain TOML/JSON values."""
+
+    run: RunConfig = field(default_factory=RunConfig)
+    simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    fitness: FitnessConfig = field(default_factory=FitnessConfig)
+    optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
+
+    def as_dict(self) -> dict[str, dict[str, Any]]:
+        result = {name: asdict(getattr(self, name)) for name in SECTIONS}
+        result["run"]["bodies"] = list(self.run.bodies)
+        return result
+
+    def controller(self) -> Controller:
+        run = self.run
+        return make_controller(run.controller, neighbours=None if run.controller == "scn0" else run.neighbours,
+                               sinusoids=run.sinusoids, hidden=run.hidden)
+
+    def bodies(self) -> list[Body]:
+        """The training bodies (standard names or body files), resolved."""
+        return [resolve_body(name) for name in self.run.bodies]
+
+    def to_toml(self) -> str:
+        return dumps_toml(self.as_dict())
+
+
+_SECTION_TYPES = {"run": RunConfig, "simulation": SimulationConfig, "fitness": FitnessConfig, "optimizer": OptimizerConfig}
+# Settings that are whole counts, and the least value each may take.
+_COUNTS = {
+    ("run", "neighbours"): 0, ("run", "sinusoids"): 1, ("run", "hidden"): 1, ("run", "generations"): 1,
+    ("run", "popsize"): 2, ("run", "seed"): 0, ("run", "threads"): 0, ("run", "actors"): 0,
+    ("run", "checkpoint_every"): 1, ("run", "read_best_at"): 1,
+    ("simulation", "control_period"): 1, ("fitness", "movement_warmup"): 0,
+}
+_POSITIVE = {("simulation", "seconds"), ("optimizer", "radius_init"), ("optimizer", "max_speed"),
+             ("optimizer", "center_learning_rate")}
+_NON_NEGATIVE = {("optimizer", "stdev_learning_rate")}
+_MAX_SEED = 2**63 - 1
+
+
+def preset_text(name: str) -> str:
+    if name not in PRESETS:
+        raise UserError(f"unknown preset {name!r} (known: {', '.join(PRESETS)})")
+    return resources.files("decloco.presets").joinpath(f"{name}.toml").read_text()
+
+
+def read_toml(path: str | Path) -> dict:
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise UserError(f"{path}: cannot read the config file ({error.strerror or error})") from None
+    return parse_toml(text, str(path))
+
+
+def parse_toml(text: str, source: str) -> dict:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise UserError(f"{source}: not valid TOML ({error})") from None
+
+
+def merge(base: dict, override: dict, source: str) -> dict:
+    """``base`` with each section's keys replaced by ``override``'s (sections are tables)."""
+    result = copy.deepcopy(base)
+    for section, values in override.items():
+        if section not in SECTIONS:
+            raise UserError(f"{source}: unknown section [{section}] (known: {', '.join(SECTIONS)})")
+        if not isinstance(values, dict):
+            raise UserError(f"{source}: {section} must be a table ([{section}])")
+        result.setdefault(section, {}).update(values)
+    return result
+
+
+def load_config(*, preset: str | None = "paper", config_file: str | Path | None = None,
+                overrides: dict[str, dict[str, Any]] | None = None) -> Config:
+    """The checked Config of ``preset``, then ``config_file``'s values, then ``overrides``."""
+    data: dict = {}
+    if preset is not None:
+        data = merge(data, parse_toml(preset_text(preset), f"preset {preset}"), f"preset {preset}")
+    if config_file is not None:
+        data = merge(data, read_toml(config_file), str(config_file))
+    if overrides:
+        data = merge(data, overrides, "command line")
+    return config_from_dict(data, source=str(config_file) if config_file else f"preset {preset}")
+
+
+def config_from_dict(data: dict, *, source: str = "config") -> Config:
+    """Check every value of ``data`` (four sections) and build the Config; UserError names the key."""
+    for section in data:
+        if section not in SECTIONS:
+            raise UserError(f"{source}: unknown section [{section}] (known: {', '.join(SECTIONS)})")
+    sections = {}
+    for section, kind in _SECTION_TYPES.items():
+        values = dict(data.get(section, {}))
+        known = {f.name: f for f in fields(kind)}
+        for key in values:
+            if key not in known:
+                raise UserError(f"unknown setting [{section}] {key} (known: {', '.join(known)})")
+        checked = {}
+        for key, value in values.items():
+            checked[key] = _checked_value(section, key, value, type(getattr(kind(), key)))
+        sections[section] = checked
+
+    run = sections["run"]
+    controller = run.get("controller", RunConfig.controller)
+    if controller not in CONTROLLER_NAMES:
+        raise UserError(f"[run] controller: unknown controller {controller!r} (known: {', '.join(CONTROLLER_NAMES)})")
+    if controller == "scn0":
+        run["neighbours"] = 0  # SCN-0 is the no-neighbour ablation, whatever the preset says
+    elif run.get("neighbours", RunConfig.neighbours) < 1:
+        raise UserError(f"[run] neighbours: {controller} needs at least 1 (scn0 is the controller without neighbours)")
+    if "bodies" in run:
+        run["bodies"] = _checked_bodies(run["bodies"])
+
+    try:
+        fitness = FitnessConfig(**sections["fitness"])
+    except UserError as error:
+        raise UserError(f"[fitness] {error}") from None
+    config = Config(
+        run=RunConfig(**run),
+        simulation=SimulationConfig(**sections["simulation"]),
+        fitness=fitness,
+        optimizer=OptimizerConfig(**sections["optimizer"]),
+    )
+    optimizer = config.optimizer
+    if optimizer.ranking not in RANKINGS:
+        raise UserError(f"[optimizer] ranking: unknown ranking {optimizer.ranking!r} (known: {', '.join(RANKINGS)})")
+    if not 0.0 <= optimizer.momentum < 1.0:
+        raise UserError(f"[optimizer] momentum must be in [0, 1), got {optimizer.momentum!r}")
+    if not optimizer.init_low < optimizer.init_high:
+        raise UserError(f"[optimizer] init_low ({optimizer.init_low!r}) must be below init_high ({optimizer.init_high!r})")
+    if optimizer.symmetric and config.run.popsize % 2:
+        raise UserError(f"[run] popsize must be even with symmetric sampling ([optimizer] symmetric = true), "
+                        f"got {config.run.popsize}")
+    if config.simulation.steps < 1:
+        raise UserError(f"[simulation] seconds is shorter than one physics step, got {config.simulation.seconds!r}")
+    if config.fitness.movement_warmup >= config.simulation.num_controls - 1:
+        raise UserError(f"[fitness] movement_warmup ({config.fitness.movement_warmup}) must be below the episode's "
+                        f"{config.simulation.num_controls} control steps minus 1")
+    return config
+
+
+def _checked_value(section: str, key: str, value: Any, kind: type) -> Any:
+    where = f"[{section}] {key}"
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise UserError(f"{where} must be true or false, got {value!r}")
+        return value
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise UserError(f"{where} must be a whole number, got {value!r}")
+        least = _COUNTS.get((section, key))
+        if least is not None and value < least:
+            raise UserError(f"{where} must be at least {least}, got {value}")
+        if key == "seed" and value > _MAX_SEED:
+            raise UserError(f"{where} must be below 2**63, got {value}")
+        return value
+    if kind is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise UserError(f"{where} must be a finite number, got {value!r}")
+        value = float(value)
+        if (section, key) in _POSITIVE and value <= 0:
+            raise UserError(f"{where} must be positive, got {value!r}")
+        if (section, key) in _NON_NEGATIVE and value < 0:
+            raise UserError(f"{where} must not be negative, got {value!r}")
+        return value
+    if kind is str:
+        if not isinstance(value, str):
+            raise UserError(f"{where} must be a string, got {value!r}")
+        return value
+    if kind is tuple:
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise UserError(f"{where} must be a list of strings, got {value!r}")
+        return tuple(value)
+    raise TypeError(f"no check for {where} of type {kind}")  # a new field without a check: our bug
+
+
+def _checked_bodies(names: tuple[str, ...]) -> tuple[str, ...]:
+    if not names:
+        raise UserError("[run] bodies must name at least one body")
+    resolved = []
+    seen: dict[str, str] = {}
+    for name in names:
+        try:
+            body = resolve_body(name)
+        except UserError as error:
+            raise UserError(f"[run] bodies: {error}") from None
+        if body.name in seen:
+            raise UserError(f"[run] bodies: {name!r} and {seen[body.name]!r} are both called {body.name!r}")
+        seen[body.name] = name
+        # A body file is recorded by absolute path, so a resumed run finds it from anywhere.
+        resolved.append(name if name in standard_names() else str(Path(name).resolve()))
+    return tuple(resolved)
+
+
+def dumps_toml(data: dict[str, dict[str, Any]]) -> str:
+    """TOML text of sections of plain values (str, bool, int, float, lists of str)."""
+    lines = []
+    for section, values in data.items():
+        if lines:
+            lines.append("")
+        lines.append(f"[{section}]")
+        for key, value in values.items():
+            lines.append(f"{key} = {_toml_value(value)}")
+    return "\n".join(lines) + "\n"
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)  # shortest text that reads back as the same float
+    if isinstance(value, str):
+        return _toml_string(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} as TOML")
+
+
+def _toml_string(text: str) -> str:
+    escaped = text.replace("\\", "\\\\").replace('"', '\\"')
+    escaped = "".join(ch if ch >= " " and ch != "\x7f" else f"\\u{ord(ch):04x}" for ch in escaped)
+    return f'"{escaped}"'

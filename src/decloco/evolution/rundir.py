@@ -1,0 +1,244 @@
+"""The run directory: what a training run leaves behind (docs/run-directory.md).
+
+::
+
+    config.toml        the resolved config (every setting, all four sections)
+    generations.csv    one row per finished generation
+    best.json          the best solution ever, as a params file (SPEC §3) with metadata
+    best_gen150.json   the best of generation [run] read_best_at (150), once reached
+    checkpoint.pkl     the state to continue exactly (``decloco train --resume``)
+
+``RunDirectory`` is an observer of a ``Training``: ``record`` writes each generation as it
+finishes (the CSV row is flushed to disk before anything else), ``checkpoint`` the state.
+Every whole-file write is atomic (temporary file, then rename), and the checkpoint carries
+the CSV rows it covers: a run killed at any moment resumes from its last checkpoint with
+exactly the rows that checkpoint had, none duplicated, none missing.
+"""
+
+from __future__ import annotations
+
+import csv
+import fcntl
+import io
+import os
+import pickle
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from decloco.atomic import atomic_write_text
+from decloco.controllers import write_params
+from decloco.errors import UserError
+from decloco.evolution.config import Config, config_from_dict
+from decloco.evolution.records import LOGGED_TERMS, GenerationStats, Solution
+
+CONFIG_FILE = "config.toml"
+CSV_FILE = "generations.csv"
+BEST_FILE = "best.json"
+CHECKPOINT_FILE = "checkpoint.pkl"
+LOCK_FILE = ".lock"
+CHECKPOINT_FORMAT = "decloco-checkpoint"
+CHECKPOINT_VERSION = 1
+
+
+def best_at_file(generation: int) -> str:
+    return f"best_gen{generation}.json"
+
+
+def csv_columns(body_names: list[str]) -> list[str]:
+    columns = ["generation", "best", "median", "mean", "worst", "best_ever", "stdev_norm"]
+    for name in body_names:
+        columns += [f"{name}_{term}" for term in LOGGED_TERMS]
+    return columns + ["wall_seconds", "floor_episodes"]
+
+
+def csv_row(stats: GenerationStats, body_names: list[str]) -> list[str]:
+    # repr: the shortest text that reads back as the same float, so equal runs give equal files.
+    row = [str(stats.generation)] + [repr(v) for v in (stats.best, stats.median, stats.mean, stats.worst,
+                                                       stats.best_ever, stats.stdev_norm)]
+    for name in body_names:
+        row += [repr(stats.best_solution.terms[name][term]) for term in LOGGED_TERMS]
+    return row + [f"{stats.wall_seconds:.3f}", str(stats.floor_episodes)]
+
+
+@dataclass
+class Checkpoint:
+    """A checkpoint file's content: the config, the generations done, their CSV rows, the state."""
+
+    config: Config
+    generation: int
+    rows: list[list[str]]
+    state: bytes  # pickled Training.state()
+    best_at: Solution | None  # the best of generation [run] read_best_at, once reached
+
+
+class RunDirectory:
+    """A run directory being written by one training process (it holds the directory's lock)."""
+
+    def __init__(self, path: Path, config: Config, body_names: list[str], rows: list[list[str]],
+                 best_at: Solution | None = None):
+        self.path = path
+        self.config = config
+        self.body_names = body_names
+        self.rows = rows
+        self.best_at = best_at
+        self._lock = _lock(path)
+
+    @classmethod
+    def create(cls, path: str | Path, config: Config) -> "RunDirectory":
+        """A new run directory; refuses an existing non-empty one (it could be a run to --resume)."""
+        path = Path(path)
+        if path.exists() and (not path.is_dir() or any(path.iterdir())):
+            raise UserError(f"{path} already exists and is not empty: choose another --out, "
+                            f"or continue that run with --resume {path}")
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise UserError(f"{path}: cannot create the run directory ({error.strerror or error})") from None
+        run = cls(path, config, [body.name for body in config.bodies()], [])
+        run.write_config()
+        run._rewrite_csv()
+        return run
+
+    @classmethod
+    def resume(cls, path: str | Path) -> tuple["RunDirectory", Checkpoint]:
+        """The run directory at ``path``, locked, and its checkpoint; nothing in it is changed yet."""
+        path = Path(path)
+        if not path.is_dir():
+            raise UserError(f"{path}: no such run directory to resume")
+        checkpoint = read_checkpoint(path / CHECKPOINT_FILE)
+        run = cls(path, checkpoint.config, [body.name for body in checkpoint.config.bodies()], list(checkpoint.rows),
+                  checkpoint.best_at)
+        return run, checkpoint
+
+    def close(self) -> None:
+        if self._lock is not None:
+            self._lock.close()
+            self._lock = None
+
+    def __enter__(self) -> "RunDirectory":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def write_config(self) -> None:
+        atomic_write_text(self.path / CONFIG_FILE, self.config.to_toml())
+
+    def set_config(self, config: Config) -> None:
+        """Record a changed config (a resume to more generations, other threads or actors)."""
+        self.config = config
+        self.write_config()
+
+    def record(self, stats: GenerationStats) -> None:
+        """Write one finished generation: its CSV row (on disk before returning), the best files."""
+        row = csv_row(stats, self.body_names)
+        self.rows.append(row)
+        with open(self.path / CSV_FILE, "a", newline="") as stream:
+            csv.writer(stream).writerow(row)
+            stream.flush()
+            os.fsync(stream.fileno())
+        if stats.new_best is not None:
+            self.write_best(BEST_FILE, stats.new_best, kind="best ever")
+        if stats.generation == self.config.run.read_best_at:
+            self.best_at = stats.best_solution
+            self._write_best_at()
+
+    def write_best(self, name: str, solution: Solution, *, kind: str) -> None:
+        write_params(
+            self.path / name, self.config.controller(), solution.params,
+            kind=kind, generation=solution.generation, fitness=solution.fitness, seed=self.config.run.seed,
+            terms=solution.terms, config=self.config.as_dict(),
+        )
+
+    def rewind(self, best: Solution | None, generation: int) -> None:
+        """Bring the files back to the checkpoint at ``generation``: the CSV cut to its rows (a
+        crash may have left later rows, or half a row), best.json and best_genN.json as they were
+        then, written with the current config."""
+        self._rewrite_csv()
+        if best is not None:
+            self.write_best(BEST_FILE, best, kind="best ever")
+        else:
+            (self.path / BEST_FILE).unlink(missing_ok=True)
+        if self.best_at is not None:
+            self._write_best_at()
+        else:
+            (self.path / best_at_file(self.config.run.read_best_at)).unlink(missing_ok=True)
+
+    def _write_best_at(self) -> None:
+        self.write_best(best_at_file(self.best_at.generation), self.best_at,
+                        kind=f"best of generation {self.best_at.generation}")
+
+    def checkpoint(self, generation: int, state: bytes) -> None:
+        """Write the checkpoint for ``generation`` (its state pickled right after that generation)."""
+        document = {
+            "format": CHECKPOINT_FORMAT,
+            "version": CHECKPOINT_VERSION,
+            "config": self.config.as_dict(),
+            "generation": generation,
+            "rows": self.rows[:generation],
+            "state": state,
+            "best_at": self.best_at if self.best_at is not None and self.best_at.generation <= generation else None,
+        }
+        _atomic_write_bytes(self.path / CHECKPOINT_FILE, pickle.dumps(document, protocol=pickle.HIGHEST_PROTOCOL))
+
+    def _rewrite_csv(self) -> None:
+        text = io.StringIO(newline="")
+        writer = csv.writer(text)
+        writer.writerow(csv_columns(self.body_names))
+        writer.writerows(self.rows)
+        atomic_write_text(self.path / CSV_FILE, text.getvalue())
+
+
+def read_checkpoint(path: Path) -> Checkpoint:
+    """The checkpoint at ``path``; UserError (one line) if it is missing or not a decloco checkpoint."""
+    if not path.exists():
+        raise UserError(f"{path.parent}: no {path.name} in it, so nothing to resume (is it a decloco run directory?)")
+    try:
+        document = pickle.loads(path.read_bytes())
+    except Exception as error:  # a truncated or foreign file raises many kinds of error
+        raise UserError(f"{path}: corrupt checkpoint, cannot resume ({type(error).__name__})") from None
+    if not isinstance(document, dict) or document.get("format") != CHECKPOINT_FORMAT:
+        raise UserError(f"{path}: not a decloco checkpoint, cannot resume")
+    if document.get("version") != CHECKPOINT_VERSION:
+        raise UserError(f"{path}: checkpoint version {document.get('version')!r} is not the {CHECKPOINT_VERSION} "
+                        "this decloco reads")
+    try:
+        config = config_from_dict(document["config"], source=str(path))
+        rows, generation, state = document["rows"], int(document["generation"]), document["state"]
+        best_at = document["best_at"]
+    except (KeyError, TypeError, ValueError) as error:
+        raise UserError(f"{path}: corrupt checkpoint, cannot resume ({type(error).__name__}: {error})") from None
+    if len(rows) != generation or not isinstance(state, bytes):
+        raise UserError(f"{path}: corrupt checkpoint, cannot resume (rows do not match generation {generation})")
+    if best_at is not None and not isinstance(best_at, Solution):
+        raise UserError(f"{path}: corrupt checkpoint, cannot resume (best_at is not a solution)")
+    return Checkpoint(config=config, generation=generation, rows=rows, state=state, best_at=best_at)
+
+
+def _lock(path: Path):
+    """Hold an exclusive lock on the run directory for this process's lifetime (released on kill)."""
+    stream = open(path / LOCK_FILE, "a")
+    try:
+        fcntl.flock(stream, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        stream.close()
+        raise UserError(f"{path} is in use by another decloco train process") from None
+    return stream
+
+
+def _atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Like decloco.atomic.atomic_write_text, for bytes."""
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(temporary, 0o666 & ~umask)  # mkstemp makes files private; give the usual mode
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(data)
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise

@@ -1,0 +1,125 @@
+"""Start or continue a training run in a run directory, with Ray when it has actors.
+
+``train`` and ``resume`` check everything they can (config, run directory, checkpoint, Ray)
+before the first generation, then step the search; after each generation the run directory
+records it, a checkpoint is written every ``[run] checkpoint_every`` generations and on the
+way out (normal end, Ctrl-C or error: the state taken right after the last finished
+generation), and the observers hear of it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import pickle
+from pathlib import Path
+
+from decloco.errors import UserError
+from decloco.evolution.cluster import cluster_address, ray_session
+from decloco.evolution.config import Config
+from decloco.evolution.rundir import RunDirectory
+from decloco.evolution.records import GenerationStats, Observer, RunInfo
+from decloco.evolution.training import Training
+
+
+def check_new_run_directory(path: str | Path) -> Path:
+    """``path`` if a new run may be written there (absent or empty); UserError otherwise."""
+    path = Path(path)
+    if path.exists() and (not path.is_dir() or any(path.iterdir())):
+        raise UserError(f"{path} already exists and is not empty: choose another --out, "
+                        f"or continue that run with --resume {path}")
+    return path
+
+
+def check_distribution(config: Config, ray_address: str | None) -> str | None:
+    """The Ray cluster to join (None: local), checking that a given address has actors to use it."""
+    address = cluster_address(ray_address)
+    if ray_address and config.run.actors < 2:
+        raise UserError("--ray-address needs --actors N with N >= 2 (the actors are what runs on the cluster)")
+    return address
+
+
+def train(config: Config, out: str | Path, *, ray_address: str | None = None,
+          observers: tuple[Observer, ...] = ()) -> Path:
+    """Run a new training of ``config`` into the run directory ``out``; returns its path."""
+    path = check_new_run_directory(out)
+    address = check_distribution(config, ray_address)
+    with contextlib.ExitStack() as stack:
+        where = _open_cluster(stack, config, address)
+        training = stack.enter_context(Training.start(config))
+        run = stack.enter_context(RunDirectory.create(path, config))
+        _drive(run, training, None, where, observers)
+    return path
+
+
+def resume(path: str | Path, *, generations: int | None = None, threads: int | None = None,
+           actors: int | None = None, ray_address: str | None = None,
+           observers: tuple[Observer, ...] = ()) -> Path:
+    """Continue the run in ``path`` from its checkpoint until ``generations`` (default: its own)."""
+    with contextlib.ExitStack() as stack:
+        run, checkpoint = RunDirectory.resume(path)  # checked and locked; nothing changed yet
+        stack.enter_context(run)
+        changes = {key: value for key, value in (("generations", generations), ("threads", threads),
+                                                 ("actors", actors)) if value is not None}
+        for key, value in changes.items():
+            least = 1 if key == "generations" else 0
+            if value < least:
+                raise UserError(f"--{key} must be at least {least}, got {value}")
+        config = dataclasses.replace(checkpoint.config, run=dataclasses.replace(checkpoint.config.run, **changes))
+        if config.run.generations < checkpoint.generation:
+            raise UserError(f"{run.path} already has {checkpoint.generation} generations: "
+                            f"--generations must be at least that, got {config.run.generations}")
+        address = check_distribution(config, ray_address)
+        where = _open_cluster(stack, config, address)
+        training = stack.enter_context(Training.start(config))
+        try:
+            training.restore(pickle.loads(checkpoint.state))
+        except Exception as error:
+            raise UserError(f"{run.path / 'checkpoint.pkl'}: corrupt checkpoint, cannot resume "
+                            f"({type(error).__name__})") from None
+        run.set_config(config)
+        run.rewind(training.best, training.generation)
+        _drive(run, training, checkpoint.generation, where, observers)
+    return run.path
+
+
+def _open_cluster(stack: contextlib.ExitStack, config: Config, address: str | None) -> str:
+    if config.run.actors < 2:
+        return "this process"
+    cluster = stack.enter_context(ray_session(address))
+    return f"{config.run.actors} actors on the {cluster}"
+
+
+def _drive(run: RunDirectory, training: Training, checkpointed: int | None, where: str,
+           observers: tuple[Observer, ...]) -> None:
+    config = run.config
+    info = RunInfo(path=run.path, config=config, done=training.generation, total=config.run.generations,
+                   where=where, engine_threads=None if training.problem.num_actors >= 2 else training.problem.engine_threads)
+    if checkpointed is None:  # a new run: the checkpoint of generation 0 makes it resumable at once
+        run.checkpoint(0, pickle.dumps(training.state()))
+        checkpointed = 0
+    pending: tuple[int, bytes] | None = None
+
+    def on_generation(stats: GenerationStats) -> None:
+        nonlocal pending, checkpointed
+        run.record(stats)
+        state = pickle.dumps(training.state(), protocol=pickle.HIGHEST_PROTOCOL)
+        if stats.generation % config.run.checkpoint_every == 0 or stats.generation == info.total:
+            run.checkpoint(stats.generation, state)
+            checkpointed, pending = stats.generation, None
+        else:
+            pending = (stats.generation, state)
+        for observer in observers:
+            observer.generation(stats)
+
+    for observer in observers:
+        observer.started(info)
+    completed = False
+    try:
+        training.run(info.total, on_generation)
+        completed = True
+    finally:
+        if pending is not None and pending[0] > checkpointed:
+            run.checkpoint(*pending)
+        for observer in observers:
+            observer.finished(info, completed)

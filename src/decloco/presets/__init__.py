@@ -1,0 +1,1 @@
+"""Training presets (TOML): paper, quick, smoke."""

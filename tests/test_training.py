@@ -1,0 +1,378 @@
+"""Training (SPEC §5, §7): presets, the run directory, exact resume, refusals, Ray actors.
+
+Every run here is the smoke preset (8 solutions, 2 bodies, 0.5 s episodes) or a variant of it
+with 3 generations, so the whole file stays within a few minutes on 2 cores.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import pickle
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from decloco.controllers import read_params
+from decloco.evolution import config_from_params_metadata, load_config
+from decloco.evolution.cluster import cluster_address
+from decloco.evolution.config import config_from_dict
+from decloco.evolution.rundir import read_checkpoint
+from decloco.fitness import FitnessConfig
+from decloco.simulation import SimulationConfig
+
+DECLOCO = [str(Path(sys.executable).with_name("decloco"))]  # the console script of this venv
+# EvoTorch still calls torch.jit.script, which this torch deprecates: not ours to fix.
+pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit.script` is deprecated:DeprecationWarning")
+
+# The variant most tests use: smoke, 3 generations, the best of generation 2 kept as the paper's 150th.
+SMOKE3 = """
+[run]
+generations = 3
+read_best_at = 2
+"""
+
+
+def csv_rows(run_dir: Path) -> list[dict[str, str]]:
+    with open(run_dir / "generations.csv", newline="") as stream:
+        return list(csv.DictReader(stream))
+
+
+def without_wall_time(rows: list[dict[str, str]]) -> list[dict[str, str]]:
+    return [{k: v for k, v in row.items() if k != "wall_seconds"} for row in rows]
+
+
+@pytest.fixture(scope="module")
+def smoke3_file(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("config") / "smoke3.toml"
+    path.write_text(SMOKE3)
+    return path
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory, smoke3_file) -> Path:
+    """A 3-generation run that nothing stopped: what every other way of getting there must equal."""
+    from decloco.cli import main
+
+    out = tmp_path_factory.mktemp("runs") / "uninterrupted"
+    main(["train", "--preset", "smoke", "--config", str(smoke3_file), "--out", str(out)])
+    return out
+
+
+# --- presets and config -------------------------------------------------------------------------
+
+
+def test_paper_preset_is_the_papers_table():
+    config = load_config(preset="paper")
+    assert (config.run.popsize, config.run.generations, config.run.read_best_at) == (254, 400, 150)
+    assert config.run.bodies == ("babya", "insect", "spider", "ant")
+    assert (config.run.neighbours, config.run.sinusoids) == (4, 16)
+    optimizer = config.optimizer
+    assert optimizer.radius_init == 2.5
+    assert optimizer.max_speed == pytest.approx(2.5 / 15, rel=1e-15)
+    assert optimizer.center_learning_rate == pytest.approx(optimizer.max_speed / 2, rel=1e-15)
+    assert (optimizer.momentum, optimizer.stdev_learning_rate, optimizer.ranking) == (0.9, 0.1, "centered")
+    assert optimizer.symmetric and (optimizer.init_low, optimizer.init_high) == (-1.0, 1.0)
+    assert config.simulation == SimulationConfig() and config.fitness == FitnessConfig()
+
+
+def test_quick_and_smoke_presets_are_small():
+    quick, smoke = load_config(preset="quick"), load_config(preset="smoke")
+    assert (quick.run.popsize, quick.run.generations) == (32, 30)
+    assert quick.fitness == load_config(preset="paper").fitness
+    assert (smoke.run.popsize, smoke.run.generations, smoke.simulation.seconds) == (8, 2, 0.5)
+    assert smoke.run.bodies == ("spider", "gecko") and smoke.run.checkpoint_every == 1
+
+
+def test_a_config_file_overrides_only_the_keys_it_names(tmp_path):
+    path = tmp_path / "mine.toml"
+    path.write_text("[fitness]\naggregate = \"mean\"\n[run]\nseed = 7\n")
+    config = load_config(preset="smoke", config_file=path)
+    smoke = load_config(preset="smoke")
+    assert config.fitness.aggregate == "mean" and config.run.seed == 7
+    assert config.fitness.distance_weight == smoke.fitness.distance_weight
+    assert config.run.popsize == smoke.run.popsize and config.simulation == smoke.simulation
+
+
+def test_scn0_always_has_no_neighbours():
+    config = load_config(preset="smoke", overrides={"run": {"controller": "scn0"}})
+    assert config.run.neighbours == 0 and config.controller().num_params == 56
+
+
+def test_resolved_config_reads_back_identical():
+    config = load_config(preset="quick", overrides={"run": {"controller": "mlp4", "seed": 3}})
+    assert config_from_dict(tomllib.loads(config.to_toml())) == config
+
+
+def test_ray_address_comes_from_the_flag_then_the_environment(monkeypatch):
+    monkeypatch.setenv("RAY_ADDRESS", "10.0.0.1:6379")
+    assert cluster_address(None) == "10.0.0.1:6379"
+    assert cluster_address("10.0.0.2:6379") == "10.0.0.2:6379"
+    monkeypatch.delenv("RAY_ADDRESS")
+    assert cluster_address(None) is None
+
+
+# --- a run directory ----------------------------------------------------------------------------
+
+
+def test_smoke_training_writes_every_artefact(tmp_path, run_cli):
+    out = tmp_path / "run"
+    code, stdout, stderr = run_cli("train", "--preset", "smoke", "--out", str(out))
+    assert code == 0, stderr
+    assert "generation 2/2" in stdout  # not a terminal: one plain line per generation
+
+    config = config_from_dict(tomllib.loads((out / "config.toml").read_text()))
+    assert config == load_config(preset="smoke")
+
+    rows = csv_rows(out)
+    assert [row["generation"] for row in rows] == ["1", "2"]
+    columns = list(rows[0])
+    assert columns[:7] == ["generation", "best", "median", "mean", "worst", "best_ever", "stdev_norm"]
+    for body in ("spider", "gecko"):
+        for term in ("fitness", "distance", "movement", "asymmetry", "displacement_x"):
+            assert f"{body}_{term}" in columns
+    assert columns[-2:] == ["wall_seconds", "floor_episodes"]
+    for row in rows:
+        assert float(row["worst"]) <= float(row["median"]) <= float(row["best"]) <= float(row["best_ever"])
+        # the generation's best is the min over its bodies (the paper's aggregate)
+        assert float(row["best"]) == min(float(row["spider_fitness"]), float(row["gecko_fitness"]))
+
+    controller, params, metadata = read_params(out / "best.json")
+    assert controller.name == "decloco" and params.shape == (controller.num_params,)
+    assert metadata["fitness"] == max(float(row["best"]) for row in rows)
+    assert metadata["seed"] == 0 and metadata["generation"] in (1, 2)
+    assert set(metadata["terms"]) == {"spider", "gecko"}
+    rebuilt = config_from_params_metadata(metadata)  # reporting needs nothing but best.json
+    assert rebuilt == config
+    assert SimulationConfig(**metadata["config"]["simulation"]) == config.simulation
+    assert FitnessConfig(**metadata["config"]["fitness"]) == config.fitness
+
+    checkpoint = read_checkpoint(out / "checkpoint.pkl")
+    assert checkpoint.generation == 2 and checkpoint.config == config
+    assert not (out / "best_gen150.json").exists()  # generation 150 not reached
+
+
+def test_best_of_the_generation_read_at_is_kept(uninterrupted):
+    rows = csv_rows(uninterrupted)
+    _, params, metadata = read_params(uninterrupted / "best_gen2.json")
+    assert metadata["generation"] == 2 and metadata["fitness"] == float(rows[1]["best"])
+    assert float(rows[1]["spider_fitness"]) == metadata["terms"]["spider"]["fitness"]
+
+
+def test_best_json_reproduces_its_fitness(uninterrupted):
+    from decloco.bodies import build_model, resolve_body
+    from decloco.fitness import evaluate
+    from decloco.simulation import Engine
+
+    controller, params, metadata = read_params(uninterrupted / "best.json")
+    config = config_from_params_metadata(metadata)
+    robots = [build_model(resolve_body(b), torque_limited=config.simulation.torque_limited) for b in config.run.bodies]
+    with Engine(robots, config=config.simulation, threads=1) as engine:
+        evaluation = evaluate(engine, controller, params[None], config.fitness)
+    assert evaluation.fitness[0] == metadata["fitness"]
+
+
+def test_an_existing_run_directory_is_never_overwritten(uninterrupted, run_cli):
+    before = (uninterrupted / "generations.csv").read_text()
+    code, _, stderr = run_cli("train", "--preset", "smoke", "--out", str(uninterrupted))
+    assert code == 1 and "--resume" in stderr and "Traceback" not in stderr
+    assert (uninterrupted / "generations.csv").read_text() == before
+
+
+# --- resuming -----------------------------------------------------------------------------------
+
+
+def test_stop_and_resume_equals_uninterrupted(tmp_path, smoke3_file, uninterrupted, run_cli):
+    out = tmp_path / "resumed"
+    assert run_cli("train", "--preset", "smoke", "--config", str(smoke3_file), "--generations", "2",
+                   "--out", str(out))[0] == 0
+    assert len(csv_rows(out)) == 2
+    code, _, stderr = run_cli("train", "--resume", str(out), "--generations", "3")
+    assert code == 0, stderr
+    assert without_wall_time(csv_rows(out)) == without_wall_time(csv_rows(uninterrupted))
+    assert json.loads((out / "best.json").read_text()) == json.loads((uninterrupted / "best.json").read_text())
+    assert (out / "best_gen2.json").read_text() == (uninterrupted / "best_gen2.json").read_text()
+
+
+def test_resume_of_a_finished_run_does_nothing(uninterrupted, run_cli):
+    before = (uninterrupted / "generations.csv").read_text()
+    code, stdout, _ = run_cli("train", "--resume", str(uninterrupted))
+    assert code == 0 and "nothing to do" in stdout
+    assert (uninterrupted / "generations.csv").read_text() == before
+
+
+def test_kill_9_mid_run_then_resume_equals_uninterrupted(tmp_path, smoke3_file, uninterrupted, run_cli):
+    out = tmp_path / "killed"
+    process = subprocess.Popen(
+        [*DECLOCO, "train", "--preset", "smoke", "--config", str(smoke3_file), "--out", str(out)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and process.poll() is None:
+            checkpoint = out / "checkpoint.pkl"
+            if checkpoint.exists() and read_checkpoint(checkpoint).generation >= 1:
+                break
+            time.sleep(0.02)
+        process.send_signal(signal.SIGKILL)
+        process.wait(timeout=30)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+    assert process.returncode == -signal.SIGKILL, process.stderr.read().decode()
+    done = read_checkpoint(out / "checkpoint.pkl").generation
+    assert 1 <= done < 3
+    with open(out / "generations.csv", "a") as stream:
+        stream.write("3,-1.5,-2")  # as if the kill had torn a row in half
+
+    code, _, stderr = run_cli("train", "--resume", str(out))
+    assert code == 0, stderr
+    assert without_wall_time(csv_rows(out)) == without_wall_time(csv_rows(uninterrupted))
+    assert read_params(out / "best.json")[1].tolist() == read_params(uninterrupted / "best.json")[1].tolist()
+
+
+# --- refusals -----------------------------------------------------------------------------------
+
+BAD_CONFIGS = {
+    "unknown key": ("[run]\npopsise = 8\n", "[run] popsise"),
+    "unknown section": ("[runn]\nseed = 1\n", "[runn]"),
+    "wrong type": ("[run]\ngenerations = \"many\"\n", "[run] generations"),
+    "odd popsize": ("[run]\npopsize = 9\n", "[run] popsize"),
+    "non-positive count": ("[simulation]\ncontrol_period = 0\n", "[simulation] control_period"),
+    "unknown controller": ("[run]\ncontroller = \"cpg\"\n", "[run] controller"),
+    "unknown body": ("[run]\nbodies = [\"spider\", \"dragon\"]\n", "dragon"),
+    "bad fitness form": ("[fitness]\ndistance = \"cubed\"\n", "fitness.distance"),
+    "bad momentum": ("[optimizer]\nmomentum = 1.5\n", "[optimizer] momentum"),
+    "not TOML": ("[run\n", "not valid TOML"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_CONFIGS))
+def test_a_bad_config_file_is_refused_in_one_line(case, tmp_path, run_cli):
+    text, named = BAD_CONFIGS[case]
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    code, _, stderr = run_cli("train", "--preset", "smoke", "--config", str(path), "--out", str(tmp_path / "run"))
+    assert code == 1
+    assert stderr.startswith("decloco: error:") and stderr.count("\n") == 1 and named in stderr
+    assert not (tmp_path / "run").exists()  # refused before anything ran
+
+
+BAD_FLAGS = {
+    "odd popsize": (["--popsize", "7"], "--popsize"),
+    "no generations": (["--generations", "0"], "--generations"),
+    "negative threads": (["--threads", "-1"], "--threads"),
+    "negative seed": (["--seed", "-1"], "--seed"),
+    "negative actors": (["--actors", "-2"], "--actors"),
+    "unknown body": (["--bodies", "spider,dragon"], "dragon"),
+    "no bodies": (["--bodies", ","], "[run] bodies"),
+    "missing config file": (["--config", "/nonexistent/mine.toml"], "/nonexistent/mine.toml"),
+    "ray address without actors": (["--ray-address", "127.0.0.1:6379"], "--actors"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_FLAGS))
+def test_a_bad_flag_is_refused_in_one_line(case, tmp_path, run_cli):
+    flags, named = BAD_FLAGS[case]
+    code, _, stderr = run_cli("train", "--preset", "smoke", *flags, "--out", str(tmp_path / "run"))
+    assert code == 1
+    assert stderr.startswith("decloco: error:") and stderr.count("\n") == 1 and named in stderr
+    assert not (tmp_path / "run").exists()
+
+
+def test_resume_refuses_a_missing_or_broken_run_directory(tmp_path, uninterrupted, run_cli):
+    code, _, stderr = run_cli("train", "--resume", str(tmp_path / "nowhere"))
+    assert code == 1 and "no such run directory" in stderr
+
+    (tmp_path / "empty").mkdir()
+    code, _, stderr = run_cli("train", "--resume", str(tmp_path / "empty"))
+    assert code == 1 and "checkpoint.pkl" in stderr and "Traceback" not in stderr
+
+    broken = tmp_path / "broken"
+    shutil.copytree(uninterrupted, broken)
+    data = (broken / "checkpoint.pkl").read_bytes()
+    (broken / "checkpoint.pkl").write_bytes(data[: len(data) // 2])
+    code, _, stderr = run_cli("train", "--resume", str(broken))
+    assert code == 1 and "corrupt checkpoint" in stderr and stderr.count("\n") == 1
+
+    (broken / "checkpoint.pkl").write_bytes(pickle.dumps({"something": "else"}))
+    code, _, stderr = run_cli("train", "--resume", str(broken))
+    assert code == 1 and "not a decloco checkpoint" in stderr
+
+
+def test_resume_refuses_to_change_the_runs_settings(uninterrupted, run_cli):
+    code, _, stderr = run_cli("train", "--resume", str(uninterrupted), "--popsize", "16")
+    assert code == 1 and "--popsize" in stderr
+    code, _, stderr = run_cli("train", "--resume", str(uninterrupted), "--generations", "2")
+    assert code == 1 and "already has 3 generations" in stderr
+
+
+# --- Ray ----------------------------------------------------------------------------------------
+
+
+def _skip_if_ray_cannot_start(code: int, stderr: str) -> None:
+    if code != 0 and "cannot start or join a local Ray cluster" in stderr:
+        pytest.skip(f"Ray cannot start on this machine: {stderr.strip()}")
+
+
+def test_two_actors_give_the_same_complete_run(tmp_path, smoke3_file, uninterrupted, run_cli):
+    out = tmp_path / "actors"
+    code, stdout, stderr = run_cli("train", "--preset", "smoke", "--config", str(smoke3_file), "--actors", "2",
+                                   "--out", str(out))
+    _skip_if_ray_cannot_start(code, stderr)
+    assert code == 0, stderr
+    assert "2 actors on the local Ray cluster" in stdout
+    assert without_wall_time(csv_rows(out)) == without_wall_time(csv_rows(uninterrupted))
+    assert read_checkpoint(out / "checkpoint.pkl").generation == 3
+    assert (out / "best.json").exists() and (out / "best_gen2.json").exists()
+
+
+def _free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def test_joins_a_ray_head_on_loopback(tmp_path, smoke3_file, uninterrupted, run_cli):
+    ray_cli = Path(sys.executable).with_name("ray")
+    port = _free_port()
+    temp_dir = tempfile.mkdtemp(prefix="dlray-", dir="/tmp")  # short: Ray's socket paths live under it
+    log = open(tmp_path / "ray-head.log", "w")
+    head = subprocess.Popen(
+        [str(ray_cli), "start", "--head", f"--port={port}", "--node-ip-address=127.0.0.1", "--num-cpus=2",
+         "--include-dashboard=false", "--block", f"--temp-dir={temp_dir}"],
+        stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + 90
+        while True:
+            if head.poll() is not None:
+                pytest.skip(f"Ray cannot start on this machine: 'ray start --head' exited ({head.returncode})")
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                if time.monotonic() > deadline:
+                    pytest.skip("Ray cannot start on this machine: its head never listened")
+                time.sleep(0.2)
+        out = tmp_path / "joined"
+        code, stdout, stderr = run_cli("train", "--preset", "smoke", "--config", str(smoke3_file),
+                                       "--actors", "2", "--ray-address", f"127.0.0.1:{port}", "--out", str(out))
+        assert code == 0, stderr
+        assert f"Ray cluster at 127.0.0.1:{port}" in stdout
+        assert without_wall_time(csv_rows(out)) == without_wall_time(csv_rows(uninterrupted))
+    finally:
+        os.killpg(head.pid, signal.SIGKILL)  # the head's whole process group, and only it
+        head.wait()
+        log.close()
+        shutil.rmtree(temp_dir, ignore_errors=True)
