@@ -17,9 +17,15 @@ Parallelism: Revolve2's knob is ``LocalSimulator(num_simulators=N)``, a
 ``concurrent.futures.ProcessPoolExecutor`` with N worker *processes*, one scene per task;
 ``--threads`` sets it (1 = all scenes in this process).
 
-Controller: a brain that sets every active hinge to A·sin(2π f t + φ_i), t advanced by the
-``dt`` Revolve2 passes (1/60 s), φ_i spread over the hinges; Revolve2 clips targets to the
-hinge range.
+Controller: a brain that sets every active hinge to A·sin(2π f t + φ_j), t advanced by the
+``dt`` Revolve2 passes (1/60 s), φ_j = 2π j / n with j the hinge's index in decloco's
+canonical order (depth-first from the core, children by attachment index: core front, right,
+back, left; brick front, right, left), so that each physical hinge gets the same phase as
+under ``decloco bench --workload sine``; Revolve2 clips targets to the hinge range. (Revolve2's
+own ``find_modules_of_type`` lists the spider's legs left, right, front, back.)
+
+``--contacts`` adds, after the timing, one untimed in-process episode that counts MuJoCo's
+contacts (``data.ncon``) before every ``mj_step``: the mean is ``mean_contacts``.
 
 physics_steps_per_s = episodes × 6000 / seconds (Revolve2 takes 6000 mj_step calls for a
 6 s episode at dt 0.001).
@@ -72,6 +78,20 @@ class _SineBrainInstance(BrainInstance):
             )
 
 
+def canonical_hinges(body) -> list[ActiveHinge]:
+    """The active hinges of ``body`` in decloco's canonical order (children by attachment index)."""
+    hinges: list[ActiveHinge] = []
+
+    def visit(module) -> None:
+        if isinstance(module, ActiveHinge):
+            hinges.append(module)
+        for index in sorted(module.children):
+            visit(module.children[index])
+
+    visit(body.core)
+    return hinges
+
+
 class SineBrain(Brain):
     """Open-loop sinusoidal targets, one phase per hinge (stateless factory, as Revolve2 wants)."""
 
@@ -86,7 +106,8 @@ class SineBrain(Brain):
 
 def make_scene(amplitude: float, frequency_hz: float) -> ModularRobotScene:
     body = modular_robots_v1.spider_v1()
-    hinges = body.find_modules_of_type(ActiveHinge)
+    hinges = canonical_hinges(body)
+    assert len(hinges) == len(body.find_modules_of_type(ActiveHinge))
     scene = ModularRobotScene(terrain=terrains.flat())
     scene.add_robot(ModularRobot(body, SineBrain(hinges, amplitude, frequency_hz)))
     return scene
@@ -101,6 +122,8 @@ def main() -> None:
     )
     parser.add_argument("--amplitude", type=float, default=0.8, help="sine amplitude, rad")
     parser.add_argument("--frequency", type=float, default=1.0, help="sine frequency, Hz")
+    parser.add_argument("--seconds", type=float, default=SIMULATION_TIME_S, help="episode length, s")
+    parser.add_argument("--contacts", action="store_true", help="also count contacts in one untimed episode")
     args = parser.parse_args()
 
     import mujoco  # the venv's mujoco (2.3.7 with Revolve2 1.2.4)
@@ -108,7 +131,7 @@ def main() -> None:
 
     simulator = LocalSimulator(headless=True, num_simulators=args.threads)
     batch_parameters = BatchParameters(
-        simulation_time=SIMULATION_TIME_S,
+        simulation_time=args.seconds,
         sampling_frequency=SAMPLING_HZ,
         simulation_timestep=TIMESTEP_S,
         control_frequency=CONTROL_HZ,
@@ -120,7 +143,8 @@ def main() -> None:
     seconds = time.perf_counter() - start
 
     assert len(results) == args.episodes
-    steps_per_episode = round(SIMULATION_TIME_S / TIMESTEP_S)
+    steps_per_episode = round(args.seconds / TIMESTEP_S)
+    extra = {"mean_contacts": mean_contacts(batch_parameters, args)} if args.contacts else {}
     print(json.dumps({
         "episodes": args.episodes,
         "seconds": seconds,
@@ -128,7 +152,7 @@ def main() -> None:
         "threads": args.threads,
         "parallelism": "LocalSimulator(num_simulators=threads): ProcessPoolExecutor worker processes",
         "body": "spider_v1",
-        "simulation_time_s": SIMULATION_TIME_S,
+        "simulation_time_s": args.seconds,
         "timestep_s": TIMESTEP_S,
         "control_hz": CONTROL_HZ,
         "sampling_hz": SAMPLING_HZ,
@@ -137,7 +161,32 @@ def main() -> None:
         "mujoco": mujoco.__version__,
         "cpu_count": os.cpu_count(),
         "python": platform.python_version(),
+        **extra,
     }))
+
+
+def mean_contacts(batch_parameters: BatchParameters, args: argparse.Namespace) -> float:
+    """Mean ``data.ncon`` before each ``mj_step`` of one in-process episode (Revolve2 calls
+    ``mujoco.mj_step`` through the module, so wrapping it there sees every step)."""
+    import mujoco
+
+    counts: list[int] = []
+    step = mujoco.mj_step
+
+    def counting_step(model, data, *rest):
+        counts.append(data.ncon)
+        step(model, data, *rest)
+
+    mujoco.mj_step = counting_step
+    try:
+        simulate_scenes(
+            simulator=LocalSimulator(headless=True, num_simulators=1),
+            batch_parameters=batch_parameters,
+            scenes=[make_scene(args.amplitude, args.frequency)],
+        )
+    finally:
+        mujoco.mj_step = step
+    return sum(counts) / len(counts)
 
 
 if __name__ == "__main__":
