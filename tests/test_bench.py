@@ -55,6 +55,7 @@ def test_the_open_loop_replay_simulates_the_same_episodes_as_the_engine(spider):
 
 def test_median_pair_is_the_reported_pair():
     timing = PairedTiming("spider", 1, 1, 100, engine_seconds=[1.0, 2.0, 1.0], rollout_seconds=[1.0, 1.0, 3.0],
+                          engine_cpu_seconds=[1.0] * 3, rollout_cpu_seconds=[1.0] * 3,
                           mean_contacts=0.0, max_end_difference_m=0.0)
     assert timing.ratios == [1.0, 0.5, 3.0]
     assert timing.ratio == 1.0 and timing.engine_steps_per_s == 100.0

@@ -58,8 +58,9 @@ def bench(as_json, episodes, threads, seconds, body, workload, pairs, scaling, s
     main = report.main
     out.print(_table("engine vs open-loop rollout, physics steps/s", [main]))
     out.print(
-        f"ratio = engine / rollout of the pair with the median ratio, of {len(main.ratios)} interleaved pairs; "
-        f"{main.mean_contacts:.2f} contacts per step; the two left each core within "
+        f"ratio = engine / rollout of the pair with the median ratio, of {len(main.ratios)} interleaved pairs "
+        f"(by CPU time instead: {main.cpu_ratio:.3f}); {main.mean_contacts:.2f} contacts per step; "
+        f"the two left each core within "
         f"{main.max_end_difference_m:.1e} m of each other"
     )
     if report.threads_scaling:

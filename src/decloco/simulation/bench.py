@@ -95,6 +95,8 @@ class PairedTiming:
     """Interleaved timings of one (body, episodes, threads) configuration.
 
     engine_seconds, rollout_seconds: wall seconds of each timed run, pair i = (engine[i], rollout[i]).
+    engine_cpu_seconds, rollout_cpu_seconds: CPU seconds of this process (all threads) in each run:
+        less hurt by other processes' load than wall time, but blind to threads left waiting.
     mean_contacts: floor and self contacts per physics step (at each control step, every episode).
     max_end_difference_m: largest distance between where the engine and the open-loop replay
         left an episode's core: they simulate the same episodes (the engine's solver warmstart
@@ -107,6 +109,8 @@ class PairedTiming:
     steps_per_run: int
     engine_seconds: list[float]
     rollout_seconds: list[float]
+    engine_cpu_seconds: list[float]
+    rollout_cpu_seconds: list[float]
     mean_contacts: float
     max_end_difference_m: float
 
@@ -132,6 +136,11 @@ class PairedTiming:
     def ratio(self) -> float:
         return self.engine_steps_per_s / self.rollout_steps_per_s
 
+    @property
+    def cpu_ratio(self) -> float:
+        """Median over the pairs of rollout CPU seconds / engine CPU seconds."""
+        return float(np.median([r / e for e, r in zip(self.engine_cpu_seconds, self.rollout_cpu_seconds)]))
+
     def as_dict(self) -> dict:
         return {
             "engine_steps_per_s": self.engine_steps_per_s,
@@ -144,6 +153,7 @@ class PairedTiming:
             "ratios": self.ratios,
             "engine_steps_per_s_all": [self.steps_per_run / s for s in self.engine_seconds],
             "rollout_steps_per_s_all": [self.steps_per_run / s for s in self.rollout_seconds],
+            "cpu_ratio": self.cpu_ratio,
             "mean_contacts": self.mean_contacts,
             "max_end_difference_m": self.max_end_difference_m,
         }
@@ -172,18 +182,19 @@ def time_pairs(robot: RobotModel, controller: Controller | SineGait, params: np.
                          initial_warmstart=warmstart, state=states, sensordata=sensordata)
 
         open_loop()  # warm-up: also touches every page of the output arrays
-        engine_seconds, rollout_seconds = [], []
+        wall: dict[str, list[float]] = {"engine": [], "rollout": []}
+        cpu: dict[str, list[float]] = {"engine": [], "rollout": []}
         for _ in range(pairs):
-            began = time.perf_counter()
-            engine.run(controller, params)
-            engine_seconds.append(time.perf_counter() - began)
-            began = time.perf_counter()
-            open_loop()
-            rollout_seconds.append(time.perf_counter() - began)
+            for member, run in (("engine", lambda: engine.run(controller, params)), ("rollout", open_loop)):
+                began, began_cpu = time.perf_counter(), time.process_time()
+                run()
+                wall[member].append(time.perf_counter() - began)
+                cpu[member].append(time.process_time() - began_cpu)
     ends = states[:, -1, 1:4]  # state = [time, qpos (free joint x y z first), ...]
     return PairedTiming(
         body=robot.body.name, episodes=episodes, threads=threads, steps_per_run=episodes * steps,
-        engine_seconds=engine_seconds, rollout_seconds=rollout_seconds,
+        engine_seconds=wall["engine"], rollout_seconds=wall["rollout"],
+        engine_cpu_seconds=cpu["engine"], rollout_cpu_seconds=cpu["rollout"],
         mean_contacts=_mean_contacts(model, states[:, :: config.control_period]),
         max_end_difference_m=float(np.linalg.norm(ends - closed.core_end, axis=1).max()),
     )
