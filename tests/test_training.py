@@ -196,11 +196,15 @@ def test_stop_and_resume_equals_uninterrupted(tmp_path, smoke3_file, uninterrupt
     assert run_cli("train", "--preset", "smoke", "--config", str(smoke3_file), "--generations", "2",
                    "--out", str(out))[0] == 0
     assert len(csv_rows(out)) == 2
-    code, _, stderr = run_cli("train", "--resume", str(out), "--generations", "3")
+    # another thread count on the way: it changes where episodes run, never what they give
+    code, _, stderr = run_cli("train", "--resume", str(out), "--generations", "3", "--threads", "1")
     assert code == 0, stderr
     assert without_wall_time(csv_rows(out)) == without_wall_time(csv_rows(uninterrupted))
-    assert json.loads((out / "best.json").read_text()) == json.loads((uninterrupted / "best.json").read_text())
-    assert (out / "best_gen2.json").read_text() == (uninterrupted / "best_gen2.json").read_text()
+    for name in ("best.json", "best_gen2.json"):
+        resumed, reference = (json.loads((run / name).read_text()) for run in (out, uninterrupted))
+        assert resumed["config"]["run"].pop("threads") == 1
+        reference["config"]["run"].pop("threads")
+        assert resumed == reference
 
 
 def test_resume_of_a_finished_run_does_nothing(uninterrupted, run_cli):
@@ -278,6 +282,7 @@ BAD_FLAGS = {
     "no bodies": (["--bodies", ","], "[run] bodies"),
     "missing config file": (["--config", "/nonexistent/mine.toml"], "/nonexistent/mine.toml"),
     "ray address without actors": (["--ray-address", "127.0.0.1:6379"], "--actors"),
+    "more actors than solutions": (["--actors", "9"], "[run] actors"),
 }
 
 

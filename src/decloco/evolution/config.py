@@ -206,6 +206,9 @@ def config_from_dict(data: dict, *, source: str = "config") -> Config:
     if optimizer.symmetric and config.run.popsize % 2:
         raise UserError(f"[run] popsize must be even with symmetric sampling ([optimizer] symmetric = true), "
                         f"got {config.run.popsize}")
+    if config.run.actors > config.run.popsize:
+        raise UserError(f"[run] actors ({config.run.actors}) must not exceed popsize ({config.run.popsize}): "
+                        "each actor evaluates a slice of the population")
     if config.simulation.steps < 1:
         raise UserError(f"[simulation] seconds is shorter than one physics step, got {config.simulation.seconds!r}")
     if config.fitness.movement_warmup >= config.simulation.num_controls - 1:

@@ -10,13 +10,12 @@ generation), and the observers hear of it.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import pickle
 from pathlib import Path
 
 from decloco.errors import UserError
 from decloco.evolution.cluster import cluster_address, ray_session
-from decloco.evolution.config import Config
+from decloco.evolution.config import Config, config_from_dict
 from decloco.evolution.rundir import RunDirectory
 from decloco.evolution.records import GenerationStats, Observer, RunInfo
 from decloco.evolution.training import Training
@@ -65,13 +64,16 @@ def resume(path: str | Path, *, generations: int | None = None, threads: int | N
             least = 1 if key == "generations" else 0
             if value < least:
                 raise UserError(f"--{key} must be at least {least}, got {value}")
-        config = dataclasses.replace(checkpoint.config, run=dataclasses.replace(checkpoint.config.run, **changes))
+        settings = checkpoint.config.as_dict()
+        settings["run"].update(changes)
+        config = config_from_dict(settings, source=str(run.path))  # every check again, with the changes
         if config.run.generations < checkpoint.generation:
             raise UserError(f"{run.path} already has {checkpoint.generation} generations: "
                             f"--generations must be at least that, got {config.run.generations}")
         address = check_distribution(config, ray_address)
-        where = _open_cluster(stack, config, address)
-        training = stack.enter_context(Training.start(config))
+        finished = config.run.generations == checkpoint.generation  # no cluster needed to say so
+        where = "this process" if finished else _open_cluster(stack, config, address)
+        training = stack.enter_context(Training.start(config, actors=0 if finished else None))
         try:
             training.restore(pickle.loads(checkpoint.state))
         except Exception as error:
