@@ -22,11 +22,10 @@ import fcntl
 import io
 import os
 import pickle
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from decloco.atomic import atomic_write_text
+from decloco.atomic import atomic_write_bytes, atomic_write_text
 from decloco.controllers import write_params
 from decloco.errors import UserError
 from decloco.evolution.config import Config, config_from_dict
@@ -180,7 +179,7 @@ class RunDirectory:
             "state": state,
             "best_at": self.best_at if self.best_at is not None and self.best_at.generation <= generation else None,
         }
-        _atomic_write_bytes(self.path / CHECKPOINT_FILE, pickle.dumps(document, protocol=pickle.HIGHEST_PROTOCOL))
+        atomic_write_bytes(self.path / CHECKPOINT_FILE, pickle.dumps(document, protocol=pickle.HIGHEST_PROTOCOL))
 
     def _rewrite_csv(self) -> None:
         text = io.StringIO(newline="")
@@ -225,20 +224,3 @@ def _lock(path: Path):
         stream.close()
         raise UserError(f"{path} is in use by another decloco train process") from None
     return stream
-
-
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Like decloco.atomic.atomic_write_text, for bytes."""
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(temporary, 0o666 & ~umask)  # mkstemp makes files private; give the usual mode
-        with os.fdopen(handle, "wb") as stream:
-            stream.write(data)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
