@@ -69,7 +69,7 @@ class SineGait:
     num_params: int = 0
 
     def prepare(self, params: np.ndarray, num_controls: int) -> dict[str, np.ndarray]:
-        return {"episodes": np.asarray(len(params))}
+        return {}
 
     def targets(self, prepared: dict[str, np.ndarray], x: np.ndarray, t: int) -> np.ndarray:
         episodes, hinges = x.shape[:2]
