@@ -24,6 +24,9 @@ back, left; brick front, right, left), so that each physical hinge gets the same
 under ``decloco bench --workload sine``; Revolve2 clips targets to the hinge range. (Revolve2's
 own ``find_modules_of_type`` lists the spider's legs left, right, front, back.)
 
+``--dump-model FILE.xml`` writes the MuJoCo model Revolve2 compiles for one such scene
+(``mj_saveLastXML``) and exits without timing: ``benchmarks/step_cost.py`` steps it.
+
 ``--contacts`` adds, after the timing, one untimed in-process episode that counts MuJoCo's
 contacts (``data.ncon``) before every ``mj_step``: the mean is ``mean_contacts``.
 
@@ -124,7 +127,11 @@ def main() -> None:
     parser.add_argument("--frequency", type=float, default=1.0, help="sine frequency, Hz")
     parser.add_argument("--seconds", type=float, default=SIMULATION_TIME_S, help="episode length, s")
     parser.add_argument("--contacts", action="store_true", help="also count contacts in one untimed episode")
+    parser.add_argument("--dump-model", metavar="FILE.xml", help="write one scene's compiled model and exit")
     args = parser.parse_args()
+    if args.dump_model:
+        dump_model(args)
+        return
 
     import mujoco  # the venv's mujoco (2.3.7 with Revolve2 1.2.4)
     from importlib.metadata import version
@@ -163,6 +170,19 @@ def main() -> None:
         "python": platform.python_version(),
         **extra,
     }))
+
+
+def dump_model(args: argparse.Namespace) -> None:
+    """Write the MJCF of the model Revolve2 builds for one scene (what its workers step)."""
+    import mujoco
+    from revolve2.modular_robot_simulation._to_batch import to_batch
+    from revolve2.simulators.mujoco_simulator._scene_to_model import scene_to_model
+
+    batch_parameters = BatchParameters(simulation_time=args.seconds, sampling_frequency=SAMPLING_HZ,
+                                       simulation_timestep=TIMESTEP_S, control_frequency=CONTROL_HZ)
+    batch, _ = to_batch([make_scene(args.amplitude, args.frequency)], batch_parameters, True)
+    model, _ = scene_to_model(batch.scenes[0], TIMESTEP_S, cast_shadows=False, fast_sim=True)
+    mujoco.mj_saveLastXML(args.dump_model, model)
 
 
 def mean_contacts(batch_parameters: BatchParameters, args: argparse.Namespace) -> float:
