@@ -108,7 +108,20 @@ def test_model_has_the_specified_physics():
     assert model.actuator_forcelimited.all()
     assert not build_model(standard_body("spider"), torque_limited=False).model.actuator_forcelimited.any()
     np.testing.assert_allclose(model.dof_armature[6:], geometry.HINGE_ARMATURE)
+    np.testing.assert_allclose(model.jnt_range[1:], [[-geometry.HINGE_RANGE, geometry.HINGE_RANGE]] * model.nu)
     assert model.ncam == 1 and model.nlight >= 1
+
+
+def test_servos_reach_targets_across_the_hinge_range():
+    """Held at ±0.8 rad for 1 s, every hinge gets there (a range compiled as degrees stops them at ±1°)."""
+    model = build_model(standard_body("spider")).model
+    for target in (0.8, -0.8):
+        data = mujoco.MjData(model)
+        mujoco.mj_forward(model, data)
+        data.ctrl[:] = target
+        for _ in range(1000):
+            mujoco.mj_step(model, data)
+        np.testing.assert_allclose(data.qpos[7:], target, atol=0.1)
 
 
 def test_hinge_joints_are_in_canonical_order_each_inside_the_body_it_moves():

@@ -79,6 +79,7 @@ def export_xml(body: Body, *, torque_limited: bool = True) -> str:
 def _unplaced_spec(body: Body, *, torque_limited: bool) -> mujoco.MjSpec:
     spec = mujoco.MjSpec()
     spec.modelname = body.name
+    spec.compiler.degree = False  # MjSpec reads angles (joint ranges) as degrees unless told
     spec.option.timestep = TIMESTEP
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
     spec.option.gravity = GRAVITY
