@@ -15,7 +15,7 @@ from decloco import __version__
 from decloco.errors import UserError
 
 # Modules that each define ``register(group)``; one per capability.
-COMMAND_MODULES = ("bodies", "evaluate", "plot", "render", "compare", "train", "bench", "demo")
+COMMAND_MODULES = ("bodies", "evaluate", "plot", "render", "compare", "train", "bench", "demo", "report")
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})

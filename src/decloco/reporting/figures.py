@@ -112,13 +112,14 @@ def displacement_figure(report: Report, title: str) -> Figure:
     return figure
 
 
-def save_figure(figure: Figure, stem: str | Path) -> list[Path]:
-    """Write ``stem``.png and ``stem``.pdf; returns both paths."""
+def save_figure(figure: Figure, stem: str | Path, *, formats: Sequence[str] = ("png", "pdf"),
+                dpi: int = 150) -> list[Path]:
+    """Write ``stem``.png and ``stem``.pdf (or the given ``formats``); returns the paths."""
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
-    paths = [stem.with_suffix(".png"), stem.with_suffix(".pdf")]
+    paths = [stem.with_suffix(f".{suffix}") for suffix in formats]
     for path in paths:
-        figure.savefig(path, dpi=150)
+        figure.savefig(path, dpi=dpi)
     return paths
 
 

@@ -1,0 +1,40 @@
+"""``decloco report STUDY.toml``: docs/results.md, its figures and the shipped models, from the runs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from decloco.errors import UserError
+from decloco.reporting.study import goal_check, load_study, ship_models, write_results
+
+
+def register(cli: click.Group) -> None:
+    cli.add_command(report)
+
+
+@click.command()
+@click.argument("manifest", type=click.Path(dir_okay=False, path_type=Path), metavar="STUDY.toml")
+@click.option("--out", "output", type=click.Path(dir_okay=False, path_type=Path), default=Path("docs/results.md"),
+              show_default=True, help="Markdown to write; its PNG figures go to results/ beside it.")
+@click.option("--models", "models", type=click.Path(file_okay=False, path_type=Path), default=Path("models"),
+              show_default=True, help="Folder for each shipped group's NAME.json and NAME.generations.csv.")
+@click.option("--threads", type=int, help="Simulation threads (default: all cores).")
+def report(manifest, output, models, threads) -> None:
+    """Re-run every run of a study on all bodies and write the results document, figures and models.
+
+    STUDY.toml lists groups of run directories (see docs/results.md's first lines and
+    studies/study.toml); the document is written from the runs alone, so it regenerates exactly.
+    """
+    if threads is not None and threads < 1:
+        raise UserError(f"--threads must be at least 1, got {threads}")
+    if output.suffix.lower() != ".md":
+        raise UserError(f"--out {output}: the results document must be a .md file")
+    study = load_study(manifest, threads=threads)
+    written = write_results(study, output, manifest_name=manifest.as_posix())
+    written += ship_models(study, models)
+    for path in written:
+        click.echo(f"wrote {path}")
+    check = goal_check(study.group(study.goal))
+    click.echo(f"goal ({study.goal}): {'met' if check['met'] else 'not met'}")

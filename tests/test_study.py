@@ -1,0 +1,133 @@
+"""The study report: docs/results.md, figures and shipped models regenerated from smoke runs."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from decloco.controllers import read_params
+
+MANIFEST = """\
+title = "Smoke study"
+machine = "the test machine"
+goal = "decloco"
+
+[[group]]
+name = "decloco"
+role = "shipped"
+label = "DecLoco smoke"
+runs = ["decloco-s0", "decloco-s1"]
+
+[[group]]
+name = "scn0"
+role = "shipped"
+runs = ["scn0-s0"]
+
+[[group]]
+name = "paper"
+role = "baseline"
+runs = ["paper-s0"]
+
+[[group]]
+name = "specialist-gecko"
+role = "specialist"
+runs = ["gecko-s0"]
+note = "one body"
+"""
+
+
+@pytest.fixture(scope="module")
+def study_dir(tmp_path_factory) -> Path:
+    """Five smoke runs (0.5 s episodes, 2 generations of 8) and the manifest that lists them."""
+    from decloco.cli import main
+
+    root = tmp_path_factory.mktemp("study")
+    runs = {"decloco-s0": ["--seed", "0"], "decloco-s1": ["--seed", "1"],
+            "scn0-s0": ["--controller", "scn0"], "paper-s0": ["--seed", "2"], "gecko-s0": ["--bodies", "gecko"]}
+    for name, extra in runs.items():
+        main(["train", "--preset", "smoke", "--threads", "2", "--out", str(root / name), *extra])
+    (root / "study.toml").write_text(MANIFEST)
+    return root
+
+
+def test_report_writes_the_document_figures_and_models_and_regenerates_them_exactly(run_cli, study_dir, tmp_path):
+    out, models = tmp_path / "docs" / "results.md", tmp_path / "models"
+    code, stdout, stderr = run_cli("report", str(study_dir / "study.toml"), "--out", str(out),
+                                   "--models", str(models), "--threads", "2")
+    assert code == 0, stderr
+    text = out.read_text()
+    for heading in ("## The goal", "## All bodies", "## Training vs test bodies", "## Generalist vs specialist",
+                    "## Ablation", "## Fitness study", "## Compute", "## Which of the paper's claims hold"):
+        assert heading in text
+    assert sum(line.startswith("| spider | ") for line in text.splitlines()) == 1 and "| babyb | test |" in text
+    figures = sorted(p.name for p in (tmp_path / "docs" / "results").iterdir())
+    assert "fig8_ablation.png" in figures and "displacement_decloco.png" in figures
+    for name in figures:
+        assert f"(results/{name})" in text
+    # Shipped: the seed with the higher training fitness, its log beside it, evaluable as a params file.
+    logs = {seed: (study_dir / f"decloco-s{seed}" / "generations.csv").read_text() for seed in (0, 1)}
+    finals = {seed: float(log.strip().splitlines()[-1].split(",")[5]) for seed, log in logs.items()}
+    chosen = max(finals, key=finals.get)
+    assert (models / "decloco.generations.csv").read_text() == logs[chosen]
+    controller, params, metadata = read_params(models / "decloco.json")
+    assert controller.name == "decloco" and metadata["study"]["run"] == f"decloco-s{chosen}"
+    assert metadata["config"]["run"]["seed"] == chosen and (models / "scn0.json").is_file()
+    assert not (models / "paper.json").exists()
+    # The same runs give the same bytes.
+    first = {p.name: p.read_bytes() for p in (tmp_path / "docs" / "results").iterdir()}
+    assert run_cli("report", str(study_dir / "study.toml"), "--out", str(out), "--models", str(models))[0] == 0
+    assert out.read_text() == text
+    assert {p.name: p.read_bytes() for p in (tmp_path / "docs" / "results").iterdir()} == first
+
+
+def test_report_numbers_are_the_runs_re_run(run_cli, study_dir, tmp_path):
+    """The goal table's dx equals `decloco evaluate` of the shipped model."""
+    out, models = tmp_path / "results.md", tmp_path / "models"
+    assert run_cli("report", str(study_dir / "study.toml"), "--out", str(out), "--models", str(models))[0] == 0
+    code, stdout, _ = run_cli("evaluate", str(models / "decloco.json"), "--bodies", "babya,gecko", "--json")
+    assert code == 0
+    bodies = json.loads(stdout)["bodies"]
+    goal_rows = out.read_text().split("## The goal", 1)[1].split("## Figures", 1)[0]
+    values = [line for line in goal_rows.splitlines() if line.startswith("| +") or line.startswith("| -")][0]
+    cells = [cell.strip() for cell in values.strip("|").split("|")]
+    assert float(cells[0]) == pytest.approx(bodies["babya"]["displacement_x"][0], abs=5e-4)
+    assert float(cells[5]) == pytest.approx(bodies["gecko"]["displacement_x"][0], abs=5e-4)
+
+
+@pytest.mark.parametrize("manifest, message", [
+    ("", "no [[group]] of runs"),
+    ('[[group]]\nname = "a"\nruns = ["missing"]\n', "missing: not a run directory"),
+    ('[[group]]\nname = "a"\nrole = "hero"\nruns = ["x"]\n', "role must be one of"),
+    ('goal = "b"\n[[group]]\nname = "a"\nruns = ["decloco-s0"]\n', "goal 'b' is not the name of a group"),
+    ('colour = 1\n', "unknown key 'colour'"),
+    ('[[group\n', "not valid TOML"),
+])
+def test_a_bad_manifest_is_one_line_and_writes_nothing(run_cli, study_dir, tmp_path, manifest, message):
+    path = study_dir / f"bad-{abs(hash(manifest))}.toml"
+    path.write_text(manifest)
+    code, _, stderr = run_cli("report", str(path), "--out", str(tmp_path / "r.md"), "--models", str(tmp_path / "m"))
+    assert code == 1 and message in stderr and len(stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "r.md").exists() and not (tmp_path / "m").exists()
+
+
+def test_shipped_models_load_and_evaluate_to_what_training_recorded():
+    """models/*.json: each re-runs on its training bodies to the displacement its metadata records."""
+    from decloco.reporting.evaluation import evaluate_solutions, select_bodies
+    from decloco.reporting.runs import load_solution
+
+    shipped = sorted((Path(__file__).parent.parent / "models").glob("*.json"))
+    assert {p.stem for p in shipped} >= {"decloco", "scn0", "mlp4"}
+    for path in shipped:
+        solution = load_solution(path)
+        assert (path.parent / f"{path.stem}.generations.csv").is_file()
+        body = solution.training_bodies[0]
+        report = evaluate_solutions(solution.controller, solution.params[None], select_bodies(body),
+                                    simulation=solution.simulation, fitness=solution.fitness,
+                                    training=solution.training_bodies, threads=2)
+        recorded = solution.metadata["terms"][body]
+        assert report.bodies[body].mean("displacement_x")[0] == pytest.approx(recorded["displacement_x"], abs=1e-9)
+        assert report.bodies[body].mean("fitness")[0] == pytest.approx(recorded["fitness"], abs=1e-9)
+        assert np.isfinite(solution.params).all()
