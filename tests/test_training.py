@@ -87,10 +87,19 @@ def test_paper_preset_is_the_papers_table():
 
 def test_quick_and_smoke_presets_are_small():
     quick, smoke = load_config(preset="quick"), load_config(preset="smoke")
-    assert (quick.run.popsize, quick.run.generations) == (32, 30)
-    assert quick.fitness == load_config(preset="paper").fitness
+    assert (quick.run.popsize, quick.run.generations) == (32, 20)
+    assert quick.fitness != load_config(preset="paper").fitness
     assert (smoke.run.popsize, smoke.run.generations, smoke.simulation.seconds) == (8, 2, 0.5)
     assert smoke.run.bodies == ("spider", "gecko") and smoke.run.checkpoint_every == 1
+
+
+def test_quick_preset_is_the_studys_walking_formulation_and_the_paper_config_restores_the_paper():
+    """quick = studies/configs/walk.toml (what make demo trains); quick + paper.toml = the paper preset's method."""
+    studies = Path(__file__).parent.parent / "studies" / "configs"
+    quick = load_config(preset="quick")
+    assert load_config(preset="quick", config_file=studies / "walk.toml") == quick
+    paper, restored = load_config(preset="paper"), load_config(preset="quick", config_file=studies / "paper.toml")
+    assert (restored.fitness, restored.optimizer) == (paper.fitness, paper.optimizer)
 
 
 def test_a_config_file_overrides_only_the_keys_it_names(tmp_path):
