@@ -28,7 +28,7 @@ if [[ ${1:-} != --report-only ]]; then
   train cal-fwd-min-decloco-s0 fwd-min decloco 0 10
   train cal-fast-min-decloco-s0 fast-min decloco 0 6
   # The study: the walking formulation for the three controllers, the paper's as is, specialists.
-  train walk-decloco-s0 walk decloco 0 20
+  train walk-decloco-s0 walk decloco 0 20    # started as the calibration cal-fast-mean
   train walk-decloco-s1 walk decloco 1 20
   train walk-scn0-s0 walk scn0 0 20
   train walk-scn0-s1 walk scn0 1 20
