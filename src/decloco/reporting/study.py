@@ -381,11 +381,11 @@ def _fitness_study_section(study: Study) -> list[str]:
     lines = ["## Fitness study: every configuration tried", "",
              "Each row is one group of runs (docs/fitness-study.md tells the story). F: D = w_d·dx² "
              "(squared) or w_d·dx (forward); F = D − w_m·M − w_a·σ_A; aggregated over the training bodies "
-             "by min or mean. Init: the interval the initial centre is drawn from. Outcome: the selected "
+             "by min or mean. Init: the interval the initial centre is drawn from; radius σ0 and ClipUp's v_max as trained. Outcome: the selected "
              "seed's dx on its training bodies and the mean over the test bodies.", "",
-             "| group | role | formulation | init | radius | popsize × generations | seeds | "
+             "| group | role | formulation | init | radius | ClipUp v_max | popsize × generations | seeds | "
              "training dx (min … max) | test dx | note |",
-             "|---|---|---|---|---:|---|---:|---|---:|---|"]
+             "|---|---|---|---|---:|---:|---|---:|---|---:|---|"]
     for group in study.groups:
         selected = group.selected
         best = selected.run.best
@@ -401,6 +401,7 @@ def _fitness_study_section(study: Study) -> list[str]:
         lines.append(
             f"| {group.name} | {group.role} | {formulation} | ({optimizer.get('init_low', '?')}, "
             f"{optimizer.get('init_high', '?')}) | {optimizer.get('radius_init', '?')} | "
+            f"{_num(optimizer.get('max_speed', math.nan), '.3f')} | "
             f"{run.get('popsize', '?')} × {generations} | {len(group.runs)} | "
             f"{min(train):+.3f} … {max(train):+.3f} | {np.mean(test) if test else math.nan:+.3f} | {group.note} |")
     lines.append("")
@@ -494,8 +495,8 @@ def _mean_sd(values, digits: int = 3) -> str:
     return f"{values.mean():.{digits}f} ± {values.std(ddof=1):.{digits}f}"
 
 
-def _num(value: float) -> str:
-    return "n/a" if not math.isfinite(value) else f"{value:+.2f}"
+def _num(value: float, form: str = "+.2f") -> str:
+    return "n/a" if not math.isfinite(value) else f"{value:{form}}"
 
 
 def _ratio(value: float) -> str:
