@@ -39,6 +39,7 @@ if [[ ${1:-} != --report-only ]]; then
   train walk-specialist-gecko-s0 walk decloco 0 20 gecko
 fi
 "$DECLOCO" report studies/study.toml --out docs/results.md --models models
-# The README's GIF: the shipped DecLoco on a test body it never trained on.
-MUJOCO_GL=${MUJOCO_GL:-egl} "$DECLOCO" render models/decloco.json --body "${GIF_BODY:-gecko}" \
-  -o "docs/decloco-${GIF_BODY:-gecko}.gif" --size 320x240 --fps 15
+# The README's GIF: the shipped DecLoco on a test body it never trained on (babyb: of the
+# two test bodies, the one it walks on; docs/results.md has both).
+MUJOCO_GL=${MUJOCO_GL:-egl} "$DECLOCO" render models/decloco.json --body "${GIF_BODY:-babyb}" \
+  -o "docs/decloco-${GIF_BODY:-babyb}.gif" --size 320x240 --fps 15
