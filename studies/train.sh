@@ -42,4 +42,4 @@ fi
 # The README's GIF: the shipped DecLoco on a test body it never trained on (babyb: of the
 # two test bodies, the one it walks on; docs/results.md has both).
 MUJOCO_GL=${MUJOCO_GL:-egl} "$DECLOCO" render models/decloco.json --body "${GIF_BODY:-babyb}" \
-  -o "docs/decloco-${GIF_BODY:-babyb}.gif" --size 320x240 --fps 15
+  -o "docs/decloco-${GIF_BODY:-babyb}.gif" --size 240x180 --fps 10

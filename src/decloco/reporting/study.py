@@ -310,8 +310,9 @@ def _train_test_section(study: Study) -> list[str]:
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for group in study.role("shipped") + study.role("baseline"):
         stats = _train_test(group)
+        ratio = _ratio(stats["ratio"]) if stats["train_dx"] > 0 else "n/a (train dx ≤ 0)"
         lines.append(f"| {group.name} | {len(group.runs)} | {stats['train_dx']:+.3f} | {stats['test_dx']:+.3f} | "
-                     f"{_ratio(stats['ratio'])} | {_num(stats['d_dx'])} | {_num(stats['delta_dx'])} | "
+                     f"{ratio} | {_num(stats['d_dx'])} | {_num(stats['delta_dx'])} | "
                      f"{_num(stats['d_f'])} | {_num(stats['delta_f'])} |")
     lines.append("")
     return lines
