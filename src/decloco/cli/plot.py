@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 import click
@@ -51,7 +50,7 @@ def plot(runs, out, repeats, noise, seed, bodies, threads) -> None:
             simulation=best.simulation, fitness=best.fitness, training=best.training_bodies,
             repeats=repeats, noise=noise, seed=seed, threads=threads,
         )
-        paper = _subset(report, [b.name for b in report.bodies.values() if b.group in ("train", "test")])
+        paper = report.only([b.name for b in report.bodies.values() if b.group in ("train", "test")])
         written += figures.save_figure(figures.per_body_figure(paper, f"Fitness per body: {label}"),
                                        out / folder / "fig7a_per_body")
         written += figures.save_figure(figures.groups_figure(report, f"Training vs test bodies: {label}"),
@@ -63,11 +62,6 @@ def plot(runs, out, repeats, noise, seed, bodies, threads) -> None:
     written += figures.save_figure(figures.ablation_figure(curves), out / "fig8_ablation")
     for path in written:
         click.echo(f"wrote {path}")
-
-
-def _subset(report, names):
-    """The same report restricted to some bodies (its statistics do not change)."""
-    return replace(report, bodies={name: report.bodies[name] for name in names})
 
 
 def _unique_names(names: list[str]) -> list[str]:

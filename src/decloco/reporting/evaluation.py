@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import zlib
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -129,6 +129,10 @@ class Report:
 
     def group(self, group: str) -> list[BodyReport]:
         return [body for body in self.bodies.values() if body.group == group]
+
+    def only(self, names: Sequence[str]) -> "Report":
+        """The same report restricted to the bodies ``names`` (its statistics do not change)."""
+        return replace(self, bodies={name: self.bodies[name] for name in names})
 
     def to_json(self) -> dict:
         """The ``evaluate --json`` document (SPEC §7), NaN as null; extra keys beside the fixed ones."""

@@ -24,18 +24,17 @@ are compared with the generalists on that body; every group appears in the fitne
 
 from __future__ import annotations
 
-import json
 import math
-import shutil
 import tomllib
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from decloco.atomic import atomic_write_text
+from decloco.atomic import atomic_write_bytes, atomic_write_text
 from decloco.bodies import TEST_BODIES, TRAIN_BODIES
+from decloco.controllers import write_params
 from decloco.errors import UserError
 from decloco.reporting import figures
 from decloco.reporting.evaluation import Report, evaluate_solutions, select_bodies
@@ -150,11 +149,12 @@ def load_study(manifest: str | Path, *, threads: int | None = None) -> Study:
     bodies = [body.name for body in select_bodies("all")]
     for _, loaded in pending:
         bodies += [name for run in loaded for name in run.best.training_bodies if name not in bodies]
+    every_body = select_bodies(",".join(bodies))
     groups = []
     for group, loaded in pending:
         for run in loaded:
             best = run.best
-            report = evaluate_solutions(best.controller, best.params[None], select_bodies(",".join(bodies)),
+            report = evaluate_solutions(best.controller, best.params[None], every_body,
                                         simulation=best.simulation, fitness=best.fitness,
                                         training=best.training_bodies, threads=threads)
             group.runs.append(RunResult(run, report))
@@ -168,17 +168,14 @@ def ship_models(study: Study, models: Path) -> list[Path]:
     written = []
     for group in study.role("shipped"):
         selected = group.selected
-        document = json.loads((selected.run.path / "best.json").read_text())
-        document["study"] = {
+        best = selected.run.best
+        target, csv = models / f"{group.name}.json", models / f"{group.name}.generations.csv"
+        write_params(target, best.controller, best.params, **best.metadata, study={
             "group": group.name, "label": group.label, "run": selected.run.name,
             "seeds": [result.seed for result in group.runs],
             "selected_by": "highest training fitness (best_ever) among the group's seeds",
-        }
-        models.mkdir(parents=True, exist_ok=True)
-        target = models / f"{group.name}.json"
-        atomic_write_text(target, json.dumps(document, indent=1) + "\n")
-        csv = models / f"{group.name}.generations.csv"
-        shutil.copyfile(selected.run.path / GENERATIONS_FILE, csv)
+        })
+        atomic_write_bytes(csv, (selected.run.path / GENERATIONS_FILE).read_bytes())
         written += [target, csv]
     return written
 
@@ -217,7 +214,7 @@ def _figures(study: Study, folder: Path) -> list[Path]:
     selected = goal.selected
     written += figures.save_figure(figures.kinetics_figure(selected.run.generations, f"Fitness kinetics: {goal.name}"),
                                    folder / f"fig6_kinetics_{goal.name}", formats=("png",), dpi=80)
-    six = _subset(selected.report, [body for body in SIX if body in selected.report.bodies])
+    six = selected.report.only([body for body in SIX if body in selected.report.bodies])
     written += figures.save_figure(figures.per_body_figure(six, f"Fitness per body: {goal.name}"),
                                    folder / f"fig7a_per_body_{goal.name}", formats=("png",), dpi=80)
     written += figures.save_figure(figures.groups_figure(selected.report, f"Training vs test bodies: {goal.name}"),
@@ -227,11 +224,6 @@ def _figures(study: Study, folder: Path) -> list[Path]:
             figures.displacement_figure(group.selected.report, f"Forward displacement: {group.label}"),
             folder / f"displacement_{group.name}", formats=("png",), dpi=80)
     return written
-
-
-def _subset(report: Report, names: Sequence[str]) -> Report:
-    """The report restricted to ``names`` (for the paper's six-body Figure 7a)."""
-    return replace(report, bodies={name: report.bodies[name] for name in names})
 
 
 # --- the document --------------------------------------------------------------------------
@@ -263,8 +255,8 @@ def _goal_section(study: Study) -> list[str]:
              f"moves at least {GOAL_DISTANCE_M} m along x in 6 s, and the test bodies' mean displacement is "
              f"at least {GOAL_RATIO:.0%} of the training bodies'. Model: `{group.selected.run.name}` "
              f"({group.label}).", "",
-             "| " + " | ".join(dx) + " | test / train |", "|" + "---:|" * (len(dx) + 1),
-             "| " + " | ".join(f"{value:+.3f}" for value in dx.values()) + f" | {_ratio(check['ratio'])} |", ""]
+             _row(*dx, "test / train"), "|" + "---:|" * (len(dx) + 1),
+             _row(*(f"{value:+.3f}" for value in dx.values()), _ratio(check["ratio"])), ""]
     if check["met"]:
         lines += ["**Met.**", ""]
     else:
@@ -283,20 +275,15 @@ def _bodies_section(study: Study) -> list[str]:
              "training fitness), and in brackets the mean over the group's seeds. Fitness is each body's "
              "F under the group's own training formulation. Sets: train = trained on, test = the paper's "
              "unseen test bodies, other = the remaining standard bodies.", ""]
-    header = "| body | set | " + " | ".join(f"{g.name} dx" for g in shown) + " | " + " | ".join(f"{g.name} F" for g in shown) + " |"
-    lines += [header, "|---|---|" + "---:|" * (2 * len(shown))]
+    lines += [_row("body", "set", *(f"{g.name} dx" for g in shown), *(f"{g.name} F" for g in shown)),
+              "|---|---|" + "---:|" * (2 * len(shown))]
     goal_training = study.group(study.goal).selected.run.best.training_bodies
     for body in study.bodies:
-        cells = []
-        for group in shown:
-            selected = group.selected
-            if body in selected.report.bodies:
-                cells.append(f"{selected.displacement(body):+.3f} ({group.mean_displacement(body):+.3f})")
-            else:
-                cells.append("")
-        for group in shown:
-            cells.append(f"{group.selected.fitness(body):+.3f}" if body in group.selected.report.bodies else "")
-        lines.append(f"| {body} | {_set(body, goal_training)} | " + " | ".join(cells) + " |")
+        present = [group for group in shown if body in group.selected.report.bodies]
+        dx = [f"{g.selected.displacement(body):+.3f} ({g.mean_displacement(body):+.3f})" if g in present else ""
+              for g in shown]
+        fitness = [f"{g.selected.fitness(body):+.3f}" if g in present else "" for g in shown]
+        lines.append(_row(body, _set(body, goal_training), *dx, *fitness))
     lines.append("")
     return lines
 
@@ -343,16 +330,14 @@ def _specialist_section(study: Study) -> list[str]:
     lines = ["## Generalist vs specialist", "",
              "A specialist is the same controller trained on one test body alone with the same budget. "
              "Gap = specialist dx − generalist dx on that body (means over seeds).", "",
-             "| body | specialist | specialist dx | " + " | ".join(f"{g.name} dx | gap" for g in generalists) + " |",
+             _row("body", "specialist", "specialist dx", *(f"{g.name} dx | gap" for g in generalists)),
              "|---|---|---:|" + "---:|---:|" * len(generalists)]
     for group in specialists:
         for body in group.runs[0].run.best.training_bodies:
             own = group.mean_displacement(body)
-            cells = []
-            for generalist in generalists:
-                value = generalist.mean_displacement(body)
-                cells += [f"{value:+.3f}", f"{own - value:+.3f}"]
-            lines.append(f"| {body} | {group.name} | {own:+.3f} | " + " | ".join(cells) + " |")
+            theirs = [generalist.mean_displacement(body) for generalist in generalists]
+            lines.append(_row(body, group.name, f"{own:+.3f}",
+                              *(f"{value:+.3f} | {own - value:+.3f}" for value in theirs)))
     lines.append("")
     return lines
 
@@ -368,7 +353,7 @@ def _ablation_section(study: Study) -> list[str]:
         fitness = [result.training_fitness for result in group.runs]
         train = [np.mean([r.displacement(b) for b in r.run.best.training_bodies]) for r in group.runs]
         test = [np.mean([r.displacement(b) for b in TEST_BODIES]) for r in group.runs]
-        everything = [np.mean([r.displacement(b) for b in study.bodies]) for r in group.runs]
+        everything = _seed_means(group, study)
         walking = [sum(r.displacement(b) >= GOAL_DISTANCE_M for b in study.bodies) for r in group.runs]
         controller = group.runs[0].run.best.controller
         lines.append(f"| {group.name} | {controller.name} | {controller.num_params} | {len(group.runs)} | "
@@ -483,6 +468,11 @@ def _discussion(study: Study) -> list[str]:
 
 def _seed_means(group: Group, study: Study) -> list[float]:
     return [float(np.mean([r.displacement(b) for b in study.bodies])) for r in group.runs]
+
+
+def _row(*cells: str) -> str:
+    """One markdown table row."""
+    return "| " + " | ".join(cells) + " |"
 
 
 def _set(body: str, training: Sequence[str]) -> str:
