@@ -1,9 +1,11 @@
-"""The per-joint controllers: SCN (DecLoco), SCN-0 and MLP-4, vectorised over episodes × hinges.
+"""The per-joint controllers: SCN (DecLoco and SCN-0) and MLP-4, vectorised over episodes × hinges.
 
 A controller is a parameter layout plus a pure function of (input, control-step index): one
 parameter vector per episode, shared by every hinge of that episode's body. Inputs are
 ``x`` of shape (episodes x hinges x input_size): each hinge's live state followed by its
-neighbours' (SPEC §3); outputs are joint targets (episodes x hinges), clipped to the hinge range.
+neighbours' (README, "Controllers"); outputs are joint targets (episodes x hinges), clipped to
+the hinge range. What the engine needs of any controller is the small protocol of
+``Controller``: ``neighbours``, ``num_params``, ``prepare`` and ``targets``.
 """
 
 from __future__ import annotations
@@ -16,12 +18,16 @@ from decloco.bodies.geometry import HINGE_RANGE
 from decloco.errors import UserError
 
 STATE_SIZE = 7  # position (3) + quaternion x y z w (4)
-CONTROLLER_NAMES = ("decloco", "scn0", "mlp4")
+SIZE_KEYS = ("neighbours", "sinusoids", "hidden")
 
 
 @dataclass(frozen=True)
 class Controller:
-    """A controller kind with its sizes; ``prepare`` then ``targets`` compute joint targets."""
+    """A controller kind with its sizes; ``prepare`` then ``targets`` compute joint targets.
+
+    Every kind carries the same three sizes (the params file records them all); each kind uses
+    the ones its layout needs.
+    """
 
     name: str
     neighbours: int
@@ -32,62 +38,85 @@ class Controller:
     def input_size(self) -> int:
         return STATE_SIZE * (self.neighbours + 1)
 
+    def sizes(self) -> dict[str, int]:
+        """The sizes as a params file records them (``SIZE_KEYS``)."""
+        return {key: getattr(self, key) for key in SIZE_KEYS}
+
+    def parameter_slices(self) -> dict[str, slice]:
+        """Named, consecutive slices of a parameter vector, in order."""
+        raise NotImplementedError
+
     @property
     def num_params(self) -> int:
-        if self.name == "mlp4":
-            return self.hidden * self.input_size + self.hidden + self.hidden + 1
-        return self.input_size + 1 + 3 * self.sinusoids
+        return max(part.stop for part in self.parameter_slices().values())
 
-    def prepare(self, params: np.ndarray, num_controls: int) -> dict[str, np.ndarray]:
-        """Split (episodes x num_params) into named arrays, hoisting what does not depend on the input.
-
-        For the SCNs the Fourier term is the same for every hinge and input-independent, so it
-        is computed for all ``num_controls`` control steps at once: (episodes x num_controls).
-        """
+    def split(self, params: np.ndarray) -> dict[str, np.ndarray]:
+        """(episodes x num_params) cut into its named parts (views), after checking the width."""
         params = np.asarray(params, dtype=np.float64)
         if params.ndim != 2 or params.shape[1] != self.num_params:
             raise UserError(
                 f"{self.name} with {self.neighbours} neighbours takes {self.num_params} parameters, "
                 f"got {params.shape[-1] if params.ndim else 0}"
             )
-        d, h, s = self.input_size, self.hidden, self.sinusoids
-        if self.name == "mlp4":
-            return {
-                "W1": params[:, : h * d].reshape(-1, h, d).transpose(0, 2, 1).copy(),  # (E, d, h)
-                "b1": params[:, h * d : h * d + h][:, None, :],
-                "w2": params[:, h * d + h : h * d + 2 * h][:, :, None],
-                "b2": params[:, -1:],
-            }
-        amplitude = params[:, d + 1 : d + 1 + s]
-        frequency = params[:, d + 1 + s : d + 1 + 2 * s]
-        phase = params[:, d + 1 + 2 * s : d + 1 + 3 * s]
-        t = np.arange(num_controls, dtype=np.float64)
-        fourier = (amplitude[:, None, :] * np.sin(frequency[:, None, :] * t[None, :, None] + phase[:, None, :])).sum(-1)
-        return {"w": params[:, :d, None].copy(), "b": params[:, d : d + 1], "fourier": fourier}
+        return {name: params[:, part] for name, part in self.parameter_slices().items()}
+
+    def prepare(self, params: np.ndarray, num_controls: int) -> dict[str, np.ndarray]:
+        """Arrays for ``targets``, hoisting whatever does not depend on the input."""
+        raise NotImplementedError
 
     def targets(self, prepared: dict[str, np.ndarray], x: np.ndarray, t: int) -> np.ndarray:
         """Joint targets (episodes x hinges) at control step ``t`` for inputs ``x`` (E x hinges x input_size)."""
-        if self.name == "mlp4":
-            hidden = np.tanh(x @ prepared["W1"] + prepared["b1"])
-            raw = np.tanh((hidden @ prepared["w2"])[..., 0] + prepared["b2"]) * HINGE_RANGE
-        else:
-            raw = (x @ prepared["w"])[..., 0] + prepared["b"] + prepared["fourier"][:, t : t + 1]
+        raise NotImplementedError
+
+
+def _consecutive(*parts: tuple[str, int]) -> dict[str, slice]:
+    slices, start = {}, 0
+    for name, size in parts:
+        slices[name] = slice(start, start + size)
+        start += size
+    return slices
+
+
+@dataclass(frozen=True)
+class SCN(Controller):
+    """The paper's sinusoid-coupled network: a linear read-out of the inputs plus a Fourier term."""
+
+    def parameter_slices(self) -> dict[str, slice]:
+        s = self.sinusoids
+        return _consecutive(("w", self.input_size), ("b", 1), ("amplitude", s), ("frequency", s), ("phase", s))
+
+    def prepare(self, params: np.ndarray, num_controls: int) -> dict[str, np.ndarray]:
+        """The Fourier term is the same for every hinge and input-independent, so it is computed
+        for all ``num_controls`` control steps at once: (episodes x num_controls)."""
+        parts = self.split(params)
+        t = np.arange(num_controls, dtype=np.float64)
+        fourier = (parts["amplitude"][:, None, :]
+                   * np.sin(parts["frequency"][:, None, :] * t[None, :, None] + parts["phase"][:, None, :])).sum(-1)
+        return {"w": parts["w"][:, :, None].copy(), "b": parts["b"], "fourier": fourier}
+
+    def targets(self, prepared: dict[str, np.ndarray], x: np.ndarray, t: int) -> np.ndarray:
+        raw = (x @ prepared["w"])[..., 0] + prepared["b"] + prepared["fourier"][:, t : t + 1]
         return np.clip(raw, -HINGE_RANGE, HINGE_RANGE)
 
 
-def make_controller(name: str, *, neighbours: int | None = None, sinusoids: int = 16, hidden: int = 16) -> Controller:
-    """The controller called ``name``; SCN-0 always has 0 neighbours, the others 4 by default."""
-    if name not in CONTROLLER_NAMES:
-        raise UserError(f"unknown controller {name!r} (known: {', '.join(CONTROLLER_NAMES)})")
-    if name == "scn0":
-        if neighbours not in (None, 0):
-            raise UserError(f"scn0 uses no neighbours, got neighbours = {neighbours}")
-        neighbours = 0
-    elif neighbours is None:
-        neighbours = 4
-    for label, value in (("neighbours", neighbours), ("sinusoids", sinusoids), ("hidden", hidden)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise UserError(f"{label} must be a non-negative whole number, got {value!r}")
-    if name != "scn0" and neighbours < 1:
-        raise UserError(f"{name} needs at least one neighbour (use scn0 for none)")
-    return Controller(name=name, neighbours=neighbours, sinusoids=sinusoids, hidden=hidden)
+@dataclass(frozen=True)
+class MLP4(Controller):
+    """The paper's MLP baseline: one tanh hidden layer, a tanh output scaled to the hinge range."""
+
+    def parameter_slices(self) -> dict[str, slice]:
+        h = self.hidden
+        return _consecutive(("W1", h * self.input_size), ("b1", h), ("w2", h), ("b2", 1))
+
+    def prepare(self, params: np.ndarray, num_controls: int) -> dict[str, np.ndarray]:
+        parts = self.split(params)
+        return {
+            "W1": parts["W1"].reshape(-1, self.hidden, self.input_size).transpose(0, 2, 1).copy(),  # (E, d, h)
+            "b1": parts["b1"][:, None, :],
+            "w2": parts["w2"][:, :, None],
+            "b2": parts["b2"],
+        }
+
+    def targets(self, prepared: dict[str, np.ndarray], x: np.ndarray, t: int) -> np.ndarray:
+        hidden = np.tanh(x @ prepared["W1"] + prepared["b1"])
+        raw = np.tanh((hidden @ prepared["w2"])[..., 0] + prepared["b2"]) * HINGE_RANGE
+        return np.clip(raw, -HINGE_RANGE, HINGE_RANGE)

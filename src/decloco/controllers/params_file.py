@@ -1,8 +1,9 @@
-"""The params file (SPEC §3): one controller's parameters and the metadata to reproduce them.
+"""The params file: one controller's parameters and the metadata to reproduce them.
 
-JSON: ``{"controller": "decloco"|"scn0"|"mlp4", "neighbours": 4, "sinusoids": 16,
-"params": [...], ...metadata}``. ``train`` writes the best solution as one; ``evaluate`` and
-``render`` read it. A wrong length or an unknown controller is refused with one clear line.
+JSON: ``{"controller": NAME, "neighbours": 4, "sinusoids": 16, "hidden": 16, "params": [...],
+...metadata}``: NAME from the controller registry, the sizes of ``Controller.sizes``
+(docs/run-directory.md, best.json). ``train`` writes the best solution as one; ``evaluate``
+and ``render`` read it. A wrong length or an unknown controller is refused with one clear line.
 """
 
 from __future__ import annotations
@@ -12,8 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from decloco.controllers.networks import Controller, make_controller
 from decloco.atomic import atomic_write_text
+from decloco.controllers.networks import SIZE_KEYS, Controller
+from decloco.controllers.registry import make_controller
 from decloco.errors import UserError
 
 
@@ -24,9 +26,7 @@ def write_params(path: str | Path, controller: Controller, params: np.ndarray, *
         raise ValueError(f"{controller.name} has {controller.num_params} parameters, got {params.size}")
     document = {
         "controller": controller.name,
-        "neighbours": controller.neighbours,
-        "sinusoids": controller.sinusoids,
-        "hidden": controller.hidden,
+        **controller.sizes(),
         "params": params.tolist(),
         **metadata,
     }
@@ -45,12 +45,7 @@ def read_params(path: str | Path) -> tuple[Controller, np.ndarray, dict]:
     if not isinstance(document, dict) or "controller" not in document or "params" not in document:
         raise UserError(f"{path}: not a params file (needs \"controller\" and \"params\")")
     try:
-        controller = make_controller(
-            document["controller"],
-            neighbours=document.get("neighbours"),
-            sinusoids=document.get("sinusoids", 16),
-            hidden=document.get("hidden", 16),
-        )
+        controller = make_controller(document["controller"], **{key: document[key] for key in SIZE_KEYS if key in document})
     except UserError as error:
         raise UserError(f"{path}: {error}") from None
     params = document["params"]
@@ -61,5 +56,5 @@ def read_params(path: str | Path) -> tuple[Controller, np.ndarray, dict]:
             f"{path}: {controller.name} with {controller.neighbours} neighbours takes "
             f"{controller.num_params} parameters, the file has {len(params)}"
         )
-    metadata = {k: v for k, v in document.items() if k not in ("controller", "neighbours", "sinusoids", "hidden", "params")}
+    metadata = {k: v for k, v in document.items() if k not in ("controller", "params", *SIZE_KEYS)}
     return controller, np.asarray(params, dtype=np.float64), metadata

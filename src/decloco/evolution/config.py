@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from decloco.bodies import Body, resolve_body, standard_names
-from decloco.controllers import CONTROLLER_NAMES, Controller, make_controller
+from decloco.controllers import CONTROLLER_NAMES, Controller, controller_kind, make_controller
 from decloco.errors import UserError
 from decloco.fitness import FitnessConfig
 from decloco.simulation import SimulationConfig
@@ -57,7 +57,7 @@ class RunConfig:
 
 @dataclass(frozen=True)
 class OptimizerConfig:
-    """PGPE with ClipUp (SPEC §5); the defaults are the paper's (σ0 2.5, vmax σ0/15, α vmax/2)."""
+    """PGPE with ClipUp (README, "Training"); the defaults are the paper's (σ0 2.5, vmax σ0/15, α vmax/2)."""
 
     radius_init: float = 2.5
     max_speed: float = 2.5 / 15
@@ -86,7 +86,8 @@ class Config:
 
     def controller(self) -> Controller:
         run = self.run
-        return make_controller(run.controller, neighbours=None if run.controller == "scn0" else run.neighbours,
+        fixed = controller_kind(run.controller).fixed_neighbours is not None
+        return make_controller(run.controller, neighbours=None if fixed else run.neighbours,
                                sinusoids=run.sinusoids, hidden=run.hidden)
 
     def bodies(self) -> list[Body]:
@@ -158,8 +159,12 @@ def load_config(*, preset: str | None = "paper", config_file: str | Path | None 
     return config_from_dict(data, source=str(config_file) if config_file else f"preset {preset}")
 
 
-def config_from_dict(data: dict, *, source: str = "config") -> Config:
-    """Check every value of ``data`` (four sections) and build the Config; UserError names the key."""
+def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool = True) -> Config:
+    """Check every value of ``data`` (four sections) and build the Config; UserError names the key.
+
+    resolve_bodies: load every training body to check it (False where a recorded run is read
+    on another machine, whose body files may not be there: they are checked when used).
+    """
     for section in data:
         if section not in SECTIONS:
             raise UserError(f"{source}: unknown section [{section}] (known: {', '.join(SECTIONS)})")
@@ -179,12 +184,18 @@ def config_from_dict(data: dict, *, source: str = "config") -> Config:
     controller = run.get("controller", RunConfig.controller)
     if controller not in CONTROLLER_NAMES:
         raise UserError(f"[run] controller: unknown controller {controller!r} (known: {', '.join(CONTROLLER_NAMES)})")
-    if controller == "scn0":
-        run["neighbours"] = 0  # SCN-0 is the no-neighbour ablation, whatever the preset says
-    elif run.get("neighbours", RunConfig.neighbours) < 1:
-        raise UserError(f"[run] neighbours: {controller} needs at least 1 (scn0 is the controller without neighbours)")
-    if "bodies" in run:
+    kind = controller_kind(controller)
+    if kind.fixed_neighbours is not None:
+        run["neighbours"] = kind.fixed_neighbours  # e.g. SCN-0, the no-neighbour ablation, whatever the preset says
+    else:
+        try:
+            kind.neighbours(run.get("neighbours", RunConfig.neighbours))
+        except UserError as error:
+            raise UserError(f"[run] neighbours: {error}") from None
+    if "bodies" in run and resolve_bodies:
         run["bodies"] = _checked_bodies(run["bodies"])
+    elif "bodies" in run and not run["bodies"]:
+        raise UserError("[run] bodies must name at least one body")
 
     try:
         fitness = FitnessConfig(**sections["fitness"])

@@ -1,4 +1,4 @@
-"""The paper's figures (SPEC §6): fitness kinetics (Fig. 6), per-body fitness (Fig. 7a), training
+"""The paper's figures (README, "Figures"): fitness kinetics (Fig. 6), per-body fitness (Fig. 7a), training
 vs test boxplots (Fig. 7b), ablation curves (Fig. 8), and every body's forward displacement.
 
 Each function returns a matplotlib ``Figure`` drawn on an Agg canvas (no pyplot, no global
@@ -15,11 +15,11 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
+from decloco.controllers import CONTROLLERS
 from decloco.reporting.evaluation import GROUP_TITLES, GROUPS, Report
 from decloco.reporting.runs import running_best, running_worst
 
 GROUP_COLOURS = {"train": "#1f77b4", "test": "#ff7f0e", "other": "#7f7f7f"}
-CONTROLLER_COLOURS = {"decloco": "#1f77b4", "scn0": "#2ca02c", "mlp4": "#d62728"}
 SYMLOG_THRESHOLD = 1.0  # fitness terms are O(1): linear within ±1, logarithmic beyond
 
 
@@ -43,8 +43,8 @@ def ablation_figure(curves: Sequence[tuple[str, str, dict[str, np.ndarray]]]) ->
     palette = iter(["#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#ff7f0e"] * 8)
     used: set[str] = set()
     for label, controller, generations in curves:
-        # The paper's three controllers keep their colours; a second run of one gets a new colour.
-        colour = CONTROLLER_COLOURS.get(controller) if controller not in used else None
+        # Each controller keeps its registry colour; a second run of one gets a new colour.
+        colour = CONTROLLERS[controller].colour if controller in CONTROLLERS and controller not in used else None
         colour = colour or next(palette)
         used.add(controller)
         x = generations["generation"]

@@ -1,0 +1,76 @@
+"""The table of controllers: one entry per name drives the CLI choice, config checks and params files.
+
+To add a controller, write its class (a ``Controller`` subclass, see ``networks.py``) and add
+one ``ControllerKind`` here: ``decloco train --controller NAME``, ``[run] controller``, params
+files, figure colours and the study's ablation claims all read this table.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from decloco.controllers.networks import MLP4, SCN, Controller
+from decloco.errors import UserError
+
+
+@dataclass(frozen=True)
+class ControllerKind:
+    """A named controller: its class, neighbour rule, default sizes, and how reports show it.
+
+    fixed_neighbours: the neighbour count the kind always has (SCN-0: 0), or None when it is a
+    setting with at least ``min_neighbours``. ablates: what the kind leaves out of DecLoco, for
+    the study's claims ("neighbours", "sinusoids") or "" for DecLoco itself.
+    """
+
+    name: str
+    label: str
+    colour: str
+    build: type[Controller]
+    fixed_neighbours: int | None = None
+    min_neighbours: int = 1
+    default_neighbours: int = 4
+    ablates: str = ""
+
+    def neighbours(self, requested: int | None) -> int:
+        """The neighbour count for a request (None: the default); UserError if the kind forbids it."""
+        if self.fixed_neighbours is not None:
+            if requested not in (None, self.fixed_neighbours):
+                raise UserError(f"{self.name} uses {'no' if self.fixed_neighbours == 0 else self.fixed_neighbours} "
+                                f"neighbours, got neighbours = {requested}")
+            return self.fixed_neighbours
+        if requested is None:
+            return self.default_neighbours
+        if isinstance(requested, int) and not isinstance(requested, bool) and requested < self.min_neighbours:
+            without = next((kind.name for kind in CONTROLLERS.values() if kind.fixed_neighbours == 0), None)
+            hint = f" (use {without} for none)" if without else ""
+            raise UserError(f"{self.name} needs at least {self.min_neighbours} neighbour{'s' * (self.min_neighbours > 1)}{hint}")
+        return requested
+
+
+CONTROLLERS: dict[str, ControllerKind] = {
+    kind.name: kind
+    for kind in (
+        ControllerKind("decloco", "DecLoco", "#1f77b4", SCN),
+        ControllerKind("scn0", "SCN-0", "#2ca02c", SCN, fixed_neighbours=0, ablates="neighbours"),
+        ControllerKind("mlp4", "MLP-4", "#d62728", MLP4, ablates="sinusoids"),
+    )
+}
+CONTROLLER_NAMES = tuple(CONTROLLERS)
+
+
+def controller_kind(name: str) -> ControllerKind:
+    if name not in CONTROLLERS:
+        raise UserError(f"unknown controller {name!r} (known: {', '.join(CONTROLLER_NAMES)})")
+    return CONTROLLERS[name]
+
+
+def make_controller(name: str, *, neighbours: int | None = None, sinusoids: int = 16, hidden: int = 16) -> Controller:
+    """The controller called ``name`` with these sizes, checked against its kind's rules."""
+    kind = controller_kind(name)
+    if neighbours is not None and (isinstance(neighbours, bool) or not isinstance(neighbours, int) or neighbours < 0):
+        raise UserError(f"neighbours must be a non-negative whole number, got {neighbours!r}")
+    neighbours = kind.neighbours(neighbours)
+    for label, value in (("sinusoids", sinusoids), ("hidden", hidden)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise UserError(f"{label} must be a non-negative whole number, got {value!r}")
+    return kind.build(name=name, neighbours=neighbours, sinusoids=sinusoids, hidden=hidden)
