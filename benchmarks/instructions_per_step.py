@@ -36,7 +36,7 @@ def run_member(member: str, episodes: int, seconds: float, workload_name: str, c
 
     from decloco.bodies import build_model, standard_body
     from decloco.simulation import Engine, SimulationConfig
-    from decloco.simulation.bench import workload
+    from decloco.benchmark import workload
     from decloco.simulation.engine import CTRL
 
     robot = build_model(standard_body("spider"))
@@ -61,7 +61,7 @@ def write_controls(episodes: int, seconds: float, workload_name: str, path: Path
     """The engine's targets for ``episodes`` episodes, held over each control period (the rollout's controls)."""
     from decloco.bodies import build_model, standard_body
     from decloco.simulation import Engine, SimulationConfig
-    from decloco.simulation.bench import workload
+    from decloco.benchmark import workload
 
     config = SimulationConfig(seconds=seconds)
     controller, params = workload(workload_name, episodes)

@@ -20,7 +20,7 @@ import numpy as np
 from decloco.bodies import build_model, resolve_body
 from decloco.controllers import make_controller
 from decloco.fitness import FitnessConfig, evaluate
-from decloco.simulation import Engine, SimulationConfig
+from decloco.simulation import SimulationConfig, make_engine
 
 
 def centre(scheme: str, controller, rng: np.random.Generator) -> np.ndarray:
@@ -46,7 +46,7 @@ def main() -> None:
     rng = np.random.default_rng(0)
     sigma = 2.5 / np.sqrt(controller.num_params)
     robots = [build_model(resolve_body(name)) for name in bodies]
-    with Engine(robots, config=SimulationConfig(), threads=args.threads) as engine:
+    with make_engine(robots, SimulationConfig(), args.threads) as engine:
         for scheme in ("paper", "zero", "slow"):
             for spread in (sigma, sigma / 2.5):
                 population = centre(scheme, controller, rng) + rng.normal(0, spread, (args.solutions, controller.num_params))

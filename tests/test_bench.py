@@ -11,8 +11,8 @@ import pytest
 from decloco.bodies import build_model, standard_body
 from decloco.errors import UserError
 from decloco.simulation import Engine, SimulationConfig
-from decloco.reporting.evaluation import random_params
-from decloco.simulation.bench import PairedTiming, SineGait, scaling_threads, time_pairs, workload
+from decloco.benchmark import PairedTiming, scaling_threads, time_pairs, workload
+from decloco.controllers import SineGait, random_params
 
 
 @pytest.fixture(scope="module")

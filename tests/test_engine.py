@@ -13,7 +13,7 @@ import pytest
 
 from decloco.bodies import build_model, standard_body
 from decloco.bodies.mjcf import RobotModel
-from decloco.controllers import Controller, make_controller
+from decloco.controllers import SCN, make_controller
 from decloco.fitness import FITNESS_FLOOR, evaluate
 from decloco.simulation import Engine, SimulationConfig
 
@@ -30,7 +30,7 @@ def random_params(controller, rows, seed=0, scale=0.5):
 
 
 @dataclasses.dataclass(frozen=True)
-class InputProbe(Controller):
+class InputProbe(SCN):
     """DecLoco that also records the inputs it is given at control step 0."""
 
     seen: list = dataclasses.field(default_factory=list, compare=False)
@@ -118,9 +118,8 @@ def test_results_do_not_depend_on_threads_batch_size_or_order(spider):
     with Engine([spider], config=SHORT, threads=2) as engine:
         (together,) = engine.run(controller, params)
         (subset,) = engine.run(controller, params[[4, 1]])
-    for result in (together,):
-        np.testing.assert_array_equal(result.targets, alone.targets)
-        np.testing.assert_array_equal(result.core_end, alone.core_end)
+    np.testing.assert_array_equal(together.targets, alone.targets)
+    np.testing.assert_array_equal(together.core_end, alone.core_end)
     np.testing.assert_array_equal(subset.targets, alone.targets[[4, 1]])
     np.testing.assert_array_equal(subset.core_end, alone.core_end[[4, 1]])
 

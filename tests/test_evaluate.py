@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from decloco.bodies import build_model, resolve_body
-from decloco.controllers import make_controller, write_params
+from decloco.bodies import build_model, resolve_body, role
+from decloco.controllers import make_controller, random_params, write_params
 from decloco.fitness import FitnessConfig, evaluate
 from decloco.reporting.evaluation import (
-    TERMS, body_group, evaluate_solutions, random_params, select_bodies, yawed_state,
+    REPORTED_TERMS as TERMS, evaluate_solutions, select_bodies, yawed_state,
 )
 from decloco.simulation import Engine, SimulationConfig
 
@@ -126,7 +126,7 @@ def test_select_bodies_understands_sets_and_names():
     assert names("train") == ["babya", "spider"]
     assert names("test,babya") == ["babyb", "gecko", "babya"]
     assert len(names("all")) == 22 and names("all")[:4] == ["babya", "spider", "babyb", "gecko"]
-    assert body_group("spider", ("babya", "spider")) == "train" and body_group("ant", ("babya",)) == "other"
+    assert role("spider", ("babya", "spider")) == "train" and role("ant", ("babya",)) == "other"
 
 
 def _random_json(run_cli, count):

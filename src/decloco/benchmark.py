@@ -1,6 +1,6 @@
 """The closed-loop engine timed against MuJoCo's open-loop rollout of the same episodes.
 
-What ``decloco bench`` measures (SPEC §2 and §7): for one body and one batch of episodes,
+What ``decloco bench`` measures (README, "Benchmarks"): for one body and one batch of episodes,
 
 - **engine**: ``Engine.run`` on a controller workload, closed loop (17 physics steps in
   MuJoCo's C rollout, then one vectorised controller call, 353 times for 6 s);
@@ -22,7 +22,7 @@ Workloads:
   row by row from ``default_rng(seed)``: the vectors of ``decloco evaluate --random N --seed
   S``, and of PGPE's initial bounds. They flail rather than walk, with many floor contacts,
   which is what training spends its time on.
-- ``sine``: Revolve2's benchmark brain (``benchmarks/revolve2_simulate_scenes.py``), every
+- ``sine``: Revolve2's benchmark brain (``controllers.SineGait``), every
   hinge j of n at A sin(2π f t + 2π j / n), t = k / 60 s at the k-th control step, no
   control at t = 0 (targets 0, as in Revolve2); run closed loop by the engine like any
   controller. It is what the side-by-side with Revolve2 uses.
@@ -30,7 +30,6 @@ Workloads:
 
 from __future__ import annotations
 
-import math
 import os
 import time
 from dataclasses import dataclass, field
@@ -39,45 +38,15 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from decloco.bodies.geometry import HINGE_RANGE
 from decloco.bodies.mjcf import RobotModel
-from decloco.controllers.networks import Controller, make_controller
+from decloco.controllers import Controller, SineGait, make_controller, random_params
 from decloco.errors import UserError
-from decloco.reporting.evaluation import random_params
-from decloco.simulation.engine import CTRL, FULLPHYSICS, Engine, SimulationConfig, default_threads
+from decloco.simulation import SimulationConfig, default_threads, make_engine
+from decloco.simulation.engine import CTRL, FULLPHYSICS
 
 WORKLOADS = ("decloco", "sine")
 MIN_PAIRS = 3
 SCALING_EPISODES = (16, 64, 254)  # 254: the paper's population
-
-
-@dataclass(frozen=True)
-class SineGait:
-    """Revolve2's benchmark brain as an engine controller: no parameters, targets from time only.
-
-    Hinge j of n (canonical order) gets amplitude · sin(2π · frequency_hz · k / control_hz
-    + 2π j / n) at control step k ≥ 1 and 0 at k = 0 (Revolve2 does not control at t = 0).
-    It has the duck type of ``Controller`` that the engine uses: ``neighbours``, ``prepare``,
-    ``targets``; ``params`` is (episodes x 0).
-    """
-
-    amplitude: float = 0.8
-    frequency_hz: float = 1.0
-    control_hz: float = 60.0
-    name: str = "sine"
-    neighbours: int = 0
-    num_params: int = 0
-
-    def prepare(self, params: np.ndarray, num_controls: int) -> dict[str, np.ndarray]:
-        return {}
-
-    def targets(self, prepared: dict[str, np.ndarray], x: np.ndarray, t: int) -> np.ndarray:
-        episodes, hinges = x.shape[:2]
-        if t == 0:
-            return np.zeros((episodes, hinges))
-        phases = 2.0 * math.pi * np.arange(hinges) / hinges
-        row = self.amplitude * np.sin(2.0 * math.pi * self.frequency_hz * t / self.control_hz + phases)
-        return np.tile(np.clip(row, -HINGE_RANGE, HINGE_RANGE), (episodes, 1))
 
 
 def workload(name: str, episodes: int, seed: int = 0) -> tuple[Controller | SineGait, np.ndarray]:
@@ -166,7 +135,7 @@ def time_pairs(robot: RobotModel, controller: Controller | SineGait, params: np.
         raise UserError(f"bench needs at least {MIN_PAIRS} pairs of runs, got {pairs}")
     params = np.atleast_2d(params)
     episodes, steps, model = len(params), config.steps, robot.model
-    with Engine([robot], config=config, threads=threads) as engine, \
+    with make_engine([robot], config, threads, backend="mujoco") as engine, \
             rollout.Rollout(nthread=threads if threads > 1 else 0) as pool:
         closed = engine.run(controller, params)[0]  # warm-up; its targets are what the rollout replays
         controls = np.repeat(closed.targets, config.control_period, axis=1)[:, :steps].copy()

@@ -1,4 +1,4 @@
-"""Fitness of (parameters, body) episodes and of a solution over several bodies (SPEC §4).
+"""Fitness of (parameters, body) episodes and of a solution over several bodies (README, "Fitness formulations").
 
 With a_{t,j} the target of hinge j at control step t, n_J the number of hinges and dx the
 core's forward (x) displacement:
@@ -15,14 +15,20 @@ episode scores ``FITNESS_FLOOR``.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from decloco.errors import UserError
 
+if TYPE_CHECKING:
+    from decloco.controllers import Controller
+    from decloco.simulation import BodyEpisodes, EpisodeEngine
+
 FITNESS_FLOOR = -1000.0
 STILL_MOVEMENT = 0.5  # the movement of a robot that never moves its joints
+FITNESS_TERMS = ("fitness", "distance", "movement", "asymmetry")  # what episode_terms returns
 DISTANCE_FORMS = ("squared", "forward")
 AGGREGATES = ("min", "mean")
 
@@ -80,29 +86,47 @@ def solution_fitness(per_body_fitness: np.ndarray, config: FitnessConfig = Fitne
 class Evaluation:
     """Fitness of a batch of solutions on a set of bodies, with every term per body.
 
-    fitness: (solutions,) aggregated over bodies; bodies: per body name, a dict of
-    (solutions,) arrays: fitness, distance, movement, asymmetry, displacement_x, diverged.
+    fitness: (solutions,) the aggregate over bodies of each body's fitness averaged over repeats.
+    bodies: body name -> term -> (solutions,) mean over repeats (``diverged``: how many of the
+    solution's episodes diverged); per_episode: the same terms as (solutions x repeats);
+    episodes: what the engine returned per body, row s * repeats + r for solution s, repeat r.
     """
 
     fitness: np.ndarray
     bodies: dict[str, dict[str, np.ndarray]]
+    per_episode: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    episodes: dict[str, BodyEpisodes] = field(default_factory=dict)
 
     @property
     def floor_episodes(self) -> int:
         """Episodes that diverged and got the fitness floor."""
-        return int(sum(terms["diverged"].sum() for terms in self.bodies.values()))
+        return int(sum(terms["diverged"].sum() for terms in self.per_episode.values()))
 
 
-def evaluate(engine, controller, params: np.ndarray, config: FitnessConfig = FitnessConfig(), **run_options) -> Evaluation:
-    """Run every solution (row of ``params``) on every body of ``engine`` and score it."""
-    names = [robot.body.name for robot in engine.robots]
+def evaluate(engine: EpisodeEngine, controller: Controller, params: np.ndarray,
+             config: FitnessConfig = FitnessConfig(), *, repeats: int = 1, **run_options) -> Evaluation:
+    """Run every solution (row of ``params``) ``repeats`` times on the engine's bodies and score it.
+
+    run_options go to ``engine.run`` (``bodies``, ``initial_states``, ``target_noise``, ...);
+    their per-episode arrays have ``solutions × repeats`` rows, solution-major.
+    """
+    params = np.atleast_2d(np.asarray(params, dtype=np.float64))
+    if repeats < 1:
+        raise ValueError(f"repeats must be at least 1, got {repeats}")
+    names = list(run_options.get("bodies") or [robot.body.name for robot in engine.robots])
     if len(set(names)) != len(names):
         raise ValueError(f"bodies must have distinct names, got {names}")
-    per_body = {}
-    for episodes in engine.run(controller, params, **run_options):
+    solutions = len(params)
+    tiled = np.repeat(params, repeats, axis=0) if repeats > 1 else params
+    means, per_episode, returned = {}, {}, {}
+    for episodes in engine.run(controller, tiled, **run_options):
+        name = episodes.body_name
         terms = episode_terms(episodes.targets, episodes.displacement_x, episodes.diverged, config)
         terms["displacement_x"] = episodes.displacement_x
         terms["diverged"] = episodes.diverged
-        per_body[episodes.body_name] = terms
-    fitness = solution_fitness([terms["fitness"] for terms in per_body.values()], config)
-    return Evaluation(fitness=fitness, bodies=per_body)
+        shaped = {term: np.asarray(values).reshape(solutions, repeats) for term, values in terms.items()}
+        means[name] = {term: values.mean(axis=1) for term, values in shaped.items() if term != "diverged"}
+        means[name]["diverged"] = shaped["diverged"][:, 0] if repeats == 1 else shaped["diverged"].sum(axis=1)
+        per_episode[name], returned[name] = shaped, episodes
+    fitness = solution_fitness([terms["fitness"] for terms in means.values()], config)
+    return Evaluation(fitness=fitness, bodies=means, per_episode=per_episode, episodes=returned)

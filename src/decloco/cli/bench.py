@@ -10,7 +10,7 @@ from rich.table import Table
 
 from decloco.bodies import build_model, resolve_body
 from decloco.simulation import default_threads
-from decloco.simulation.bench import MIN_PAIRS, WORKLOADS, PairedTiming, run_bench
+from decloco.benchmark import MIN_PAIRS, WORKLOADS, PairedTiming, run_bench
 
 
 def register(cli: click.Group) -> None:

@@ -11,10 +11,10 @@ from rich.console import Console
 from rich.table import Table
 
 from decloco.bodies import TRAIN_BODIES
-from decloco.controllers import CONTROLLER_NAMES, make_controller
+from decloco.controllers import CONTROLLER_NAMES, make_controller, random_params
 from decloco.errors import UserError
 from decloco.fitness import FitnessConfig
-from decloco.reporting.evaluation import GROUP_TITLES, GROUPS, Report, evaluate_solutions, random_params, select_bodies
+from decloco.reporting.evaluation import GROUP_TITLES, GROUPS, Report, evaluate_solutions, select_bodies
 from decloco.reporting.runs import load_solution
 from decloco.simulation import SimulationConfig
 

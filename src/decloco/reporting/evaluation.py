@@ -1,4 +1,4 @@
-"""Evaluating solutions per body, with repeats, for the paper's §3.4 tests (SPEC §6).
+"""Evaluating solutions per body, with repeats, for the paper's §3.4 tests (README, "Evaluation").
 
 Every (solution, repeat) is one row of one batch: the parameters are tiled and the engine runs
 them all in one call per body, never a Python loop over episodes. Without noise an episode is
@@ -18,17 +18,17 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from decloco.bodies import TEST_BODIES, TRAIN_BODIES, Body, build_model, resolve_body, standard_names
+from decloco.bodies import TEST_BODIES, TRAIN_BODIES, Body, build_model, resolve_body, role, standard_names
 from decloco.bodies.mjcf import TIMESTEP
 from decloco.controllers import Controller
 from decloco.errors import UserError
-from decloco.fitness import FitnessConfig, episode_terms, solution_fitness
+from decloco.fitness import FITNESS_TERMS, FitnessConfig, evaluate
 from decloco.reporting.statistics import GroupComparison, compare_groups, generalisation_ratio
-from decloco.simulation import Engine, SimulationConfig
+from decloco.simulation import SimulationConfig, make_engine
 
 GROUPS = ("train", "test", "other")
 GROUP_TITLES = {"train": "training", "test": "test", "other": "other"}
-TERMS = ("fitness", "distance", "movement", "asymmetry", "displacement_x")
+REPORTED_TERMS = (*FITNESS_TERMS, "displacement_x")  # per body, with their spread over repeats
 EXTRA_TERMS = ("speed", "displacement_xy")
 
 
@@ -63,27 +63,9 @@ def select_bodies(selection: str, training: Sequence[str] = TRAIN_BODIES) -> lis
     return bodies
 
 
-def body_group(name: str, training: Sequence[str] = TRAIN_BODIES) -> str:
-    """'train' for a body the run trained on, 'test' for the paper's test bodies, else 'other'."""
-    if name in training:
-        return "train"
-    if name in TEST_BODIES:
-        return "test"
-    return "other"
-
-
-def random_params(controller: Controller, count: int, seed: int) -> np.ndarray:
-    """(count x num_params) uniform in (−1, 1), row by row from default_rng(seed): the first k
-    rows are those of ``random_params(controller, k, seed)``."""
-    if count < 1:
-        raise UserError(f"--random needs at least 1 solution, got {count}")
-    rng = np.random.default_rng(seed)
-    return np.stack([rng.uniform(-1.0, 1.0, controller.num_params) for _ in range(count)])
-
-
 @dataclass
 class BodyReport:
-    """One body's episodes. terms: name -> (solutions x repeats) array (TERMS, EXTRA_TERMS, diverged)."""
+    """One body's episodes. terms: name -> (solutions x repeats) array (REPORTED_TERMS, EXTRA_TERMS, diverged)."""
 
     name: str
     group: str
@@ -135,12 +117,12 @@ class Report:
         return replace(self, bodies={name: self.bodies[name] for name in names})
 
     def to_json(self) -> dict:
-        """The ``evaluate --json`` document (SPEC §7), NaN as null; extra keys beside the fixed ones."""
+        """The ``evaluate --json`` document (README, "Evaluation"), NaN as null; extra keys beside the fixed ones."""
         bodies = {}
         for name, body in self.bodies.items():
-            entry = {term: body.mean(term).tolist() for term in TERMS + EXTRA_TERMS}
+            entry = {term: body.mean(term).tolist() for term in REPORTED_TERMS + EXTRA_TERMS}
             entry["diverged"] = body.terms["diverged"].sum(axis=1).astype(int).tolist()
-            entry["spread"] = {term: body.spread(term).tolist() for term in TERMS}
+            entry["spread"] = {term: body.spread(term).tolist() for term in REPORTED_TERMS}
             entry["group"] = body.group
             entry["hinges"] = body.num_hinges
             bodies[name] = entry
@@ -183,30 +165,25 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
     if not bodies:
         raise UserError("no bodies to evaluate")
     solutions = len(params)
-    tiled = np.repeat(params, repeats, axis=0)  # row s * repeats + r
     robots = [build_model(body, torque_limited=simulation.torque_limited) for body in bodies]
     options = {}
     if noise is not None:
         inputs = [_noise_inputs(robot, simulation, repeats, solutions, noise, seed) for robot in robots]
         options = {"initial_states": [i[0] for i in inputs], "target_noise": [i[1] for i in inputs]}
-    with Engine(robots, config=simulation, threads=threads) as engine:
-        results = engine.run(controller, tiled, **options)
+    with make_engine(robots, simulation, threads) as engine:
+        evaluation = evaluate(engine, controller, params, fitness, repeats=repeats, **options)
 
     seconds = simulation.steps * TIMESTEP
     reports: dict[str, BodyReport] = {}
-    for robot, episodes in zip(robots, results):
-        terms = episode_terms(episodes.targets, episodes.displacement_x, episodes.diverged, fitness)
-        terms["displacement_x"] = episodes.displacement_x
-        moved = episodes.core_end - np.broadcast_to(episodes.core_start, episodes.core_end.shape)
-        terms["displacement_xy"] = np.hypot(moved[:, 0], moved[:, 1])
-        terms["speed"] = episodes.displacement_x / seconds
-        terms["diverged"] = episodes.diverged
-        shaped = {name: np.asarray(value).reshape(solutions, repeats) for name, value in terms.items()}
+    for robot in robots:
         name = robot.body.name
-        reports[name] = BodyReport(name, body_group(name, training), robot.num_hinges, shaped)
+        episodes, shaped = evaluation.episodes[name], dict(evaluation.per_episode[name])
+        moved = episodes.core_end - np.broadcast_to(episodes.core_start, episodes.core_end.shape)
+        shaped["displacement_xy"] = np.hypot(moved[:, 0], moved[:, 1]).reshape(solutions, repeats)
+        shaped["speed"] = shaped["displacement_x"] / seconds
+        reports[name] = BodyReport(name, role(name, training), robot.num_hinges, shaped)
 
-    aggregated = solution_fitness([body.mean("fitness") for body in reports.values()], fitness)
-    report = Report(controller, simulation, fitness, repeats, noise, seed, aggregated, reports)
+    report = Report(controller, simulation, fitness, repeats, noise, seed, evaluation.fitness, reports)
     train, test = report.group("train"), report.group("test")
     if train and test:
         for term in ("fitness", "displacement_x"):

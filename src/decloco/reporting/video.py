@@ -1,4 +1,4 @@
-"""A video of a gait, rendered headless (SPEC §6): MP4 through imageio-ffmpeg, or GIF.
+"""A video of a gait, rendered headless (README, "Video"): MP4 through imageio-ffmpeg, or GIF.
 
 The episode runs through the same engine as training (``record_states=True``: the full physics
 state at every control step, 1/0.017 ≈ 58.8 Hz), so the video shows exactly the episode that
@@ -41,7 +41,7 @@ from decloco.bodies import Body, build_model  # noqa: E402
 from decloco.bodies.mjcf import RobotModel  # noqa: E402
 from decloco.controllers import Controller  # noqa: E402
 from decloco.errors import UserError  # noqa: E402
-from decloco.simulation import Engine, SimulationConfig  # noqa: E402
+from decloco.simulation import SimulationConfig, make_engine  # noqa: E402
 
 FORMATS = (".mp4", ".gif")
 CAMERA = "track"
@@ -75,7 +75,7 @@ def frame_qpos(states: np.ndarray, nq: int, times: np.ndarray) -> np.ndarray:
 def record_episode(controller: Controller, params: np.ndarray, robot: RobotModel, simulation: SimulationConfig,
                    *, threads: int = 1):
     """The one episode of ``params`` on ``robot``, with its states recorded: a BodyEpisodes of 1."""
-    with Engine([robot], config=simulation, threads=threads) as engine:
+    with make_engine([robot], simulation, threads) as engine:
         return engine.run(controller, np.asarray(params, dtype=np.float64)[None], record_states=True)[0]
 
 

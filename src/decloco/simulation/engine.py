@@ -20,6 +20,7 @@ import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import mujoco
 import numpy as np
@@ -31,11 +32,12 @@ from decloco.controllers.networks import STATE_SIZE, Controller
 
 FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 CTRL = mujoco.mjtState.mjSTATE_CTRL.value
+CHUNK_SIZE = 1  # episodes per rollout work item: with a few dozen episodes, the finest split balances threads
 
 
 @dataclass(frozen=True)
 class SimulationConfig:
-    """Episode length and control period (SPEC §2) and the servo torque limit switch."""
+    """Episode length and control period (README, "The MuJoCo model") and the servo torque limit switch."""
 
     seconds: float = 6.0
     control_period: int = 17
@@ -83,8 +85,25 @@ def default_threads() -> int:
         return os.cpu_count() or 1
 
 
+class EpisodeEngine(Protocol):
+    """What fitness, training and reporting need of an engine, whatever its backend."""
+
+    robots: list[RobotModel]
+
+    def run(self, controller: Controller, params: np.ndarray, *, record_states: bool = False,
+            initial_states: Sequence[np.ndarray] | None = None,
+            target_noise: Sequence[np.ndarray] | None = None,
+            bodies: Sequence[str] | None = None) -> list[BodyEpisodes]: ...
+
+    def close(self) -> None: ...
+
+    def __enter__(self) -> "EpisodeEngine": ...
+
+    def __exit__(self, *exc) -> None: ...
+
+
 class Engine:
-    """Runs batches of closed-loop episodes on a fixed set of robot models.
+    """Runs batches of closed-loop episodes on a fixed set of robot models (MuJoCo's C rollout).
 
     Use as a context manager (it owns MuJoCo's thread pool)::
 
@@ -101,7 +120,6 @@ class Engine:
             raise ValueError(f"threads must be at least 1, got {threads}")
         # nthread=0 runs on the calling thread: no pool to hand work to for a single thread.
         self._pool = rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
-        self.chunk_size = 1
         self._datas = [[mujoco.MjData(r.model) for _ in range(self.threads)] for r in self.robots]
         self._initial = [_initial_readings(r) for r in self.robots]
 
@@ -118,22 +136,55 @@ class Engine:
 
     def run(self, controller: Controller, params: np.ndarray, *, record_states: bool = False,
             initial_states: Sequence[np.ndarray] | None = None,
-            target_noise: Sequence[np.ndarray] | None = None) -> list[BodyEpisodes]:
+            target_noise: Sequence[np.ndarray] | None = None,
+            bodies: Sequence[str] | None = None) -> list[BodyEpisodes]:
         """Simulate every row of ``params`` (episodes x controller.num_params) on every robot.
 
+        bodies: names of the robots to run, in this order (default: all, in the engine's order);
+        the options below then follow that order.
         initial_states: per robot, (episodes x nstate) start states instead of rest (e.g. a yaw).
         target_noise: per robot, (episodes x num_controls x hinges) added to targets before clipping.
+        ValueError for arrays of the wrong shape or a closed engine, before anything runs (the C
+        rollout is called without its own checks).
         """
+        if self._pool is None:
+            raise ValueError("the engine is closed")
         params = np.atleast_2d(np.asarray(params, dtype=np.float64))
-        prepared = controller.prepare(params, self.config.num_controls)
+        if params.ndim != 2 or params.shape[1] != controller.num_params:
+            raise ValueError(f"params must be (episodes x {controller.num_params}), got {params.shape}")
+        indices = self._indices(bodies)
+        episodes, controls = len(params), self.config.num_controls
+        for label, arrays, shape in (
+            ("initial_states", initial_states, lambda robot: (episodes, self._initial[robot][0].size)),
+            ("target_noise", target_noise, lambda robot: (episodes, controls, self.robots[robot].num_hinges)),
+        ):
+            if arrays is None:
+                continue
+            if len(arrays) != len(indices):
+                raise ValueError(f"{label} needs one array per robot run ({len(indices)}), got {len(arrays)}")
+            for array, robot in zip(arrays, indices):
+                if np.shape(array) != shape(robot):
+                    raise ValueError(f"{label} for {self.robots[robot].body.name} must be {shape(robot)}, "
+                                     f"got {np.shape(array)}")
+        prepared = controller.prepare(params, controls)
         return [
             self._run_body(
-                index, controller, prepared, len(params), record_states,
-                None if initial_states is None else initial_states[index],
-                None if target_noise is None else target_noise[index],
+                index, controller, prepared, episodes, record_states,
+                None if initial_states is None else initial_states[position],
+                None if target_noise is None else target_noise[position],
             )
-            for index in range(len(self.robots))
+            for position, index in enumerate(indices)
         ]
+
+    def _indices(self, bodies: Sequence[str] | None) -> list[int]:
+        """Positions in ``robots`` of the named bodies (all robots for None)."""
+        if bodies is None:
+            return list(range(len(self.robots)))
+        names = [robot.body.name for robot in self.robots]
+        missing = [name for name in bodies if name not in names]
+        if missing:
+            raise ValueError(f"the engine has no robot {missing[0]!r} (it has {', '.join(names)})")
+        return [names.index(name) for name in bodies]
 
     def _run_body(self, index, controller, prepared, episodes, record_states, start, noise) -> BodyEpisodes:
         robot = self.robots[index]
@@ -183,7 +234,7 @@ class Engine:
                 states[:, step] = state
             self._pool.rollout(
                 models, datas, state, control, skip_checks=True, nstep=nstep, control_spec=CTRL,
-                initial_warmstart=warmstart, state=state_out, sensordata=sensor_out, chunk_size=self.chunk_size,
+                initial_warmstart=warmstart, state=state_out, sensordata=sensor_out, chunk_size=CHUNK_SIZE,
             )
             done += nstep
             previous_qvel = state_out[:, -2, qvel] if nstep > 1 else state[:, qvel]
