@@ -1,17 +1,26 @@
-"""The EvoTorch problem: maximise a controller's fitness over the training bodies.
+"""The EvoTorch problem: maximise a controller's fitness over the bodies of each generation.
+
+The problem holds a pool of bodies and, for the generation being evaluated, a
+``GenerationPlan``: which of them every solution of that generation runs on. The training
+hands it the plan before each generation; with Ray actors, EvoTorch's sync hooks
+(``_make_sync_data_for_actors`` / ``_use_sync_data_from_main``) carry it to every actor before
+the batch is split, so all actors evaluate on the same bodies.
 
 ``_evaluate_batch`` hands the whole batch (or, with Ray actors, the actor's slice) to ONE
-decloco ``Engine``, which simulates every (solution, body) episode together. Besides the
-fitness, every per-body term of every solution goes back as EvoTorch evaluation data, so the
-terms reach the main process whether the batch was evaluated here or by actors.
+engine, built once per process for the whole pool, which simulates every (solution, body)
+episode of the plan together. Besides the fitness, every per-body term of every solution goes
+back as EvoTorch evaluation data, so the terms reach the main process whether the batch was
+evaluated here or by actors.
 
-Evaluation data columns, per training body B in order: ``B``'s ``TERMS`` (fitness, distance,
-movement, asymmetry, displacement_x, diverged (0 or 1)).
+Evaluation data columns, per body slot i of the plan (its i-th body): that body's
+``EVAL_DATA_TERMS`` (fitness, distance, movement, asymmetry, displacement_x, diverged
+episodes).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -20,27 +29,38 @@ from evotorch import Problem, SolutionBatch
 from decloco.bodies import Body, build_model
 from decloco.controllers import Controller
 from decloco.fitness import FitnessConfig, evaluate
-from decloco.simulation import Engine, SimulationConfig, default_threads
+from decloco.simulation import EpisodeEngine, SimulationConfig, default_threads, make_engine
 
-TERMS = ("fitness", "distance", "movement", "asymmetry", "displacement_x", "diverged")
+EVAL_DATA_TERMS = ("fitness", "distance", "movement", "asymmetry", "displacement_x", "diverged")
+
+
+@dataclass(frozen=True)
+class GenerationPlan:
+    """What one generation is evaluated on, the same for every solution of it: body names of the pool."""
+
+    bodies: tuple[str, ...]
 
 
 class LocomotionProblem(Problem):
-    """Fitness of (num_params,) controller parameter vectors on ``bodies``, maximised.
+    """Fitness of (num_params,) controller parameter vectors on the plan's bodies, maximised.
 
+    bodies: the pool; slots: bodies per generation (default: the whole pool, every generation).
     threads: simulation threads of the engine that evaluates; 0 means every core of the machine
     it runs on, shared among the ``num_actors`` actors (each gets max(1, cores // num_actors)).
     """
 
     def __init__(self, *, controller: Controller, bodies: Sequence[Body], simulation: SimulationConfig,
                  fitness: FitnessConfig, initial_bounds: tuple[float, float], seed: int, threads: int = 0,
-                 num_actors: int = 0):
+                 num_actors: int = 0, slots: int | None = None, backend: str = "mujoco"):
         self.controller = controller
         self.bodies = list(bodies)
+        self.slots = len(self.bodies) if slots is None else int(slots)
+        self.plan = GenerationPlan(tuple(body.name for body in self.bodies[: self.slots]))
         self.simulation = simulation
         self.fitness_config = fitness
         self.threads = int(threads)
-        self._engine: Engine | None = None
+        self.backend = backend
+        self._engine: EpisodeEngine | None = None
         super().__init__(
             "max",
             solution_length=controller.num_params,
@@ -48,7 +68,7 @@ class LocomotionProblem(Problem):
             dtype=torch.float64,  # the engine computes in float64: evaluate exactly what is stored
             device="cpu",
             seed=seed,
-            eval_data_length=len(TERMS) * len(self.bodies),
+            eval_data_length=len(EVAL_DATA_TERMS) * self.slots,
             num_actors=num_actors if num_actors >= 2 else None,
             # Asking for GPUs that are not there makes Ray wait for them forever (EvoTorch 0.6.1).
             num_gpus_per_actor=0 if num_actors >= 2 else None,
@@ -65,6 +85,19 @@ class LocomotionProblem(Problem):
         # The engine (MuJoCo models, thread pool) is built where the problem evaluates, not shipped.
         return [*super()._nonserialized_attribs, "_engine"]
 
+    def set_plan(self, plan: GenerationPlan) -> None:
+        """Evaluate the next batches on ``plan``'s bodies (``slots`` of the pool's names)."""
+        pool = {body.name for body in self.bodies}
+        if len(plan.bodies) != self.slots or not set(plan.bodies) <= pool or len(set(plan.bodies)) != self.slots:
+            raise ValueError(f"a plan needs {self.slots} distinct bodies of the pool, got {plan.bodies}")
+        self.plan = plan
+
+    def _make_sync_data_for_actors(self) -> GenerationPlan:
+        return self.plan
+
+    def _use_sync_data_from_main(self, received: GenerationPlan) -> None:
+        self.plan = received
+
     @property
     def engine_threads(self) -> int:
         """Threads for this process's engine: ``threads``, or this machine's cores shared by the actors."""
@@ -73,10 +106,11 @@ class LocomotionProblem(Problem):
         sharing = self._num_actors if self.is_remote and self._num_actors >= 2 else 1
         return max(1, default_threads() // sharing)
 
-    def engine(self) -> Engine:
+    def engine(self) -> EpisodeEngine:
+        """This process's engine for the whole pool, built on first use and kept."""
         if self._engine is None:
             robots = [build_model(body, torque_limited=self.simulation.torque_limited) for body in self.bodies]
-            self._engine = Engine(robots, config=self.simulation, threads=self.engine_threads)
+            self._engine = make_engine(robots, self.simulation, self.engine_threads, backend=self.backend)
         return self._engine
 
     def close(self) -> None:
@@ -86,11 +120,11 @@ class LocomotionProblem(Problem):
 
     def _evaluate_batch(self, batch: SolutionBatch) -> None:
         params = batch.values.detach().cpu().numpy().astype(np.float64, copy=False)
-        evaluation = evaluate(self.engine(), self.controller, params, self.fitness_config)
-        data = np.empty((len(params), len(TERMS) * len(self.bodies)))
-        for index, body in enumerate(self.bodies):
-            terms = evaluation.bodies[body.name]
-            for offset, term in enumerate(TERMS):
-                data[:, index * len(TERMS) + offset] = terms[term]
+        evaluation = evaluate(self.engine(), self.controller, params, self.fitness_config, bodies=self.plan.bodies)
+        data = np.empty((len(params), len(EVAL_DATA_TERMS) * self.slots))
+        for slot, name in enumerate(self.plan.bodies):
+            terms = evaluation.bodies[name]
+            for offset, term in enumerate(EVAL_DATA_TERMS):
+                data[:, slot * len(EVAL_DATA_TERMS) + offset] = terms[term]
         batch.set_evals(torch.as_tensor(evaluation.fitness, dtype=torch.float64),
                         torch.as_tensor(data, dtype=torch.float64))

@@ -4,12 +4,18 @@
 
     config.toml        the resolved config (every setting, all four sections)
     generations.csv    one row per finished generation
-    best.json          the best solution ever, as a params file (SPEC §3) with metadata
+    best.json          the best solution ever, as a params file with metadata
     best_gen150.json   the best of generation [run] read_best_at (150), once reached
     checkpoint.pkl     the state to continue exactly (``decloco train --resume``)
 
-``RunDirectory`` is an observer of a ``Training``: ``record`` writes each generation as it
-finishes (the CSV row is flushed to disk before anything else), ``checkpoint`` the state.
+These names and the CSV's columns are the one schema of a run directory: training writes it
+here, and reporting (``decloco.reporting.runs``) reads it through the same names.
+
+``RunDirectory`` is an observer of a ``Training``, attached to it as EvoTorch's loggers are to
+a searcher: ``started`` makes a new run resumable at once (the generation-0 checkpoint),
+``generation`` writes each generation as it finishes (the CSV row is flushed to disk before
+anything else) and checkpoints every ``[run] checkpoint_every`` generations, and ``finished``
+writes the last state not yet checkpointed (normal end, Ctrl-C or error).
 Every whole-file write is atomic (temporary file, then rename), and the checkpoint carries
 the CSV rows it covers: a run killed at any moment resumes from its last checkpoint with
 exactly the rows that checkpoint had, none duplicated, none missing.
@@ -22,6 +28,7 @@ import fcntl
 import io
 import os
 import pickle
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,7 +36,7 @@ from decloco.atomic import atomic_write_bytes, atomic_write_text
 from decloco.controllers import write_params
 from decloco.errors import UserError
 from decloco.evolution.config import Config, config_from_dict
-from decloco.evolution.records import LOGGED_TERMS, GenerationStats, Solution
+from decloco.evolution.records import LOGGED_TERMS, GenerationStats, Observer, RunInfo, Solution
 
 CONFIG_FILE = "config.toml"
 CSV_FILE = "generations.csv"
@@ -38,6 +45,7 @@ CHECKPOINT_FILE = "checkpoint.pkl"
 LOCK_FILE = ".lock"
 CHECKPOINT_FORMAT = "decloco-checkpoint"
 CHECKPOINT_VERSION = 1
+SUMMARY_COLUMNS = ("generation", "best", "median", "mean", "worst", "best_ever", "stdev_norm")  # then per body
 
 
 def best_at_file(generation: int) -> str:
@@ -45,7 +53,7 @@ def best_at_file(generation: int) -> str:
 
 
 def csv_columns(body_names: list[str]) -> list[str]:
-    columns = ["generation", "best", "median", "mean", "worst", "best_ever", "stdev_norm"]
+    columns = list(SUMMARY_COLUMNS)
     for name in body_names:
         columns += [f"{name}_{term}" for term in LOGGED_TERMS]
     return columns + ["wall_seconds", "floor_episodes"]
@@ -71,17 +79,48 @@ class Checkpoint:
     best_at: Solution | None  # the best of generation [run] read_best_at, once reached
 
 
-class RunDirectory:
-    """A run directory being written by one training process (it holds the directory's lock)."""
+class RunDirectory(Observer):
+    """A run directory being written by one training process (it holds the directory's lock).
+
+    checkpointed: the generation of the checkpoint on disk (None: none yet, a new run).
+    """
 
     def __init__(self, path: Path, config: Config, body_names: list[str], rows: list[list[str]],
-                 best_at: Solution | None = None):
+                 best_at: Solution | None = None, checkpointed: int | None = None):
         self.path = path
         self.config = config
         self.body_names = body_names
         self.rows = rows
         self.best_at = best_at
+        self.checkpointed = checkpointed
+        self._state: Callable[[], dict] | None = None
+        self._pending: tuple[int, bytes] | None = None
         self._lock = _lock(path)
+
+    def attach(self, state: Callable[[], dict]) -> None:
+        """Checkpoint what ``state()`` returns (a Training's ``state``) after each generation."""
+        self._state = state
+
+    def started(self, info: RunInfo) -> None:
+        if self.checkpointed is None:  # a new run: the checkpoint of generation 0 makes it resumable at once
+            self.checkpoint(0, self._pickled_state())
+
+    def generation(self, stats: GenerationStats) -> None:
+        self.record(stats)
+        state = self._pickled_state()
+        if stats.generation % self.config.run.checkpoint_every == 0 or stats.generation == self.config.run.generations:
+            self.checkpoint(stats.generation, state)
+        else:
+            self._pending = (stats.generation, state)
+
+    def finished(self, info: RunInfo, completed: bool) -> None:
+        if self._pending is not None and self._pending[0] > (self.checkpointed or 0):
+            self.checkpoint(*self._pending)
+
+    def _pickled_state(self) -> bytes:
+        if self._state is None:
+            raise RuntimeError("attach the run directory to a training before it runs")
+        return pickle.dumps(self._state(), protocol=pickle.HIGHEST_PROTOCOL)
 
     @classmethod
     def create(cls, path: str | Path, config: Config) -> "RunDirectory":
@@ -107,7 +146,7 @@ class RunDirectory:
             raise UserError(f"{path}: no such run directory to resume")
         checkpoint = read_checkpoint(path / CHECKPOINT_FILE)
         run = cls(path, checkpoint.config, [body.name for body in checkpoint.config.bodies()], list(checkpoint.rows),
-                  checkpoint.best_at)
+                  checkpoint.best_at, checkpointed=checkpoint.generation)
         return run, checkpoint
 
     def close(self) -> None:
@@ -180,6 +219,7 @@ class RunDirectory:
             "best_at": self.best_at if self.best_at is not None and self.best_at.generation <= generation else None,
         }
         atomic_write_bytes(self.path / CHECKPOINT_FILE, pickle.dumps(document, protocol=pickle.HIGHEST_PROTOCOL))
+        self.checkpointed, self._pending = generation, None
 
     def _rewrite_csv(self) -> None:
         text = io.StringIO(newline="")

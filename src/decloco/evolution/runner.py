@@ -1,10 +1,10 @@
 """Start or continue a training run in a run directory, with Ray when it has actors.
 
 ``train`` and ``resume`` check everything they can (config, run directory, checkpoint, Ray)
-before the first generation, then step the search; after each generation the run directory
-records it, a checkpoint is written every ``[run] checkpoint_every`` generations and on the
-way out (normal end, Ctrl-C or error: the state taken right after the last finished
-generation), and the observers hear of it.
+before the first generation, then step the search with the run directory and the caller's
+observers attached: the run directory records each generation, checkpoints every ``[run]
+checkpoint_every`` generations and on the way out (normal end, Ctrl-C or error: the state
+taken right after the last finished generation), and the other observers hear of it.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ def train(config: Config, out: str | Path, *, ray_address: str | None = None,
         where = _open_cluster(stack, config, address)
         training = stack.enter_context(Training.start(config))
         run = stack.enter_context(RunDirectory.create(path, config))
-        _drive(run, training, None, where, observers)
+        _drive(run, training, where, observers)
     return path
 
 
@@ -81,7 +81,7 @@ def resume(path: str | Path, *, generations: int | None = None, threads: int | N
                             f"({type(error).__name__})") from None
         run.set_config(config)
         run.rewind(training.best, training.generation)
-        _drive(run, training, checkpoint.generation, where, observers)
+        _drive(run, training, where, observers)
     return run.path
 
 
@@ -92,36 +92,23 @@ def _open_cluster(stack: contextlib.ExitStack, config: Config, address: str | No
     return f"{config.run.actors} actors on the {cluster}"
 
 
-def _drive(run: RunDirectory, training: Training, checkpointed: int | None, where: str,
-           observers: tuple[Observer, ...]) -> None:
+def _drive(run: RunDirectory, training: Training, where: str, observers: tuple[Observer, ...]) -> None:
     config = run.config
     info = RunInfo(path=run.path, config=config, done=training.generation, total=config.run.generations,
                    where=where, engine_threads=None if training.problem.num_actors >= 2 else training.problem.engine_threads)
-    if checkpointed is None:  # a new run: the checkpoint of generation 0 makes it resumable at once
-        run.checkpoint(0, pickle.dumps(training.state()))
-        checkpointed = 0
-    pending: tuple[int, bytes] | None = None
+    run.attach(training.state)
+    everyone = (run, *observers)  # the run directory first: a generation is on disk before it is shown
 
     def on_generation(stats: GenerationStats) -> None:
-        nonlocal pending, checkpointed
-        run.record(stats)
-        state = pickle.dumps(training.state(), protocol=pickle.HIGHEST_PROTOCOL)
-        if stats.generation % config.run.checkpoint_every == 0 or stats.generation == info.total:
-            run.checkpoint(stats.generation, state)
-            checkpointed, pending = stats.generation, None
-        else:
-            pending = (stats.generation, state)
-        for observer in observers:
+        for observer in everyone:
             observer.generation(stats)
 
-    for observer in observers:
+    for observer in everyone:
         observer.started(info)
     completed = False
     try:
         training.run(info.total, on_generation)
         completed = True
     finally:
-        if pending is not None and pending[0] > checkpointed:
-            run.checkpoint(*pending)
-        for observer in observers:
+        for observer in everyone:
             observer.finished(info, completed)

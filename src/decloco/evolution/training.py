@@ -1,11 +1,13 @@
 """A training run: PGPE with ClipUp stepping a LocomotionProblem, one generation at a time.
 
-The search knows nothing of MuJoCo and the problem nothing of PGPE; observers (the run
-directory, a progress display) get a ``GenerationStats`` after each generation. The state
-that makes a run continue exactly — the search distribution, the ClipUp velocity, the last
-population with its evaluations (PGPE's next step follows its gradient), the step count, the
-random generators and the best solution so far — is captured by ``Training.state`` and put
-back by ``Training.restore``: a resumed run samples the same solutions as one never stopped.
+The search knows nothing of MuJoCo and the problem nothing of PGPE; before each generation a
+``BodySchedule`` decides its ``GenerationPlan`` (the bodies every solution of it runs on) and
+hands it to the problem; observers (the run directory, a progress display) get a
+``GenerationStats`` after each generation. The state that makes a run continue exactly — the
+search distribution, the ClipUp velocity, the last population with its evaluations (PGPE's
+next step follows its gradient), the step count, the random generators, the body schedule's
+generator and the best solution so far — is captured by ``Training.state`` and put back by
+``Training.restore``: a resumed run samples the same solutions as one never stopped.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import logging
 import random
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -22,13 +24,43 @@ from evotorch import SolutionBatch
 from evotorch.algorithms import PGPE
 
 from decloco.evolution.config import Config
-from decloco.evolution.problem import TERMS, LocomotionProblem
+from decloco.evolution.problem import EVAL_DATA_TERMS, GenerationPlan, LocomotionProblem
 from decloco.evolution.records import LOGGED_TERMS, GenerationStats, Solution
 
 STATE_VERSION = 1
+BODY_DRAW_STREAM = 0x626F6479  # the body schedule's own stream of the run's seed ("body")
 
 # EvoTorch logs every constructor decision at INFO; a training run has its own progress display.
 logging.getLogger("evotorch").setLevel(logging.WARNING)
+
+
+class BodySchedule:
+    """Which of the pool's bodies each generation runs on: all of them, or ``per_generation`` drawn
+    without replacement, fresh each generation, from the run's seed (its own stream, so the
+    search's random numbers do not depend on it)."""
+
+    def __init__(self, pool: list[str], per_generation: int | None, seed: int):
+        if per_generation is not None and not 1 <= per_generation <= len(pool):
+            raise ValueError(f"bodies per generation must be in 1..{len(pool)}, got {per_generation}")
+        self.pool = list(pool)
+        self.per_generation = per_generation
+        self._rng = np.random.default_rng([seed, BODY_DRAW_STREAM])
+
+    @property
+    def slots(self) -> int:
+        return len(self.pool) if self.per_generation is None else self.per_generation
+
+    def next_plan(self) -> GenerationPlan:
+        if self.per_generation is None:
+            return GenerationPlan(tuple(self.pool))
+        drawn = self._rng.choice(len(self.pool), size=self.per_generation, replace=False)
+        return GenerationPlan(tuple(self.pool[index] for index in drawn))
+
+    def state(self) -> dict:
+        return self._rng.bit_generator.state
+
+    def restore(self, state: dict) -> None:
+        self._rng.bit_generator.state = state
 
 
 @dataclass
@@ -38,9 +70,10 @@ class Training:
     config: Config
     problem: LocomotionProblem
     searcher: PGPE
+    schedule: BodySchedule
     generation: int = 0
     best: Solution | None = None
-    body_names: list[str] = field(default_factory=list)
+    plan: GenerationPlan | None = None  # of the last generation evaluated
 
     @classmethod
     def start(cls, config: Config, *, threads: int | None = None, actors: int | None = None) -> "Training":
@@ -53,8 +86,10 @@ class Training:
         random.seed(seed)
         np.random.seed(seed % 2**32)
         torch.manual_seed(seed)
+        bodies = config.bodies()
+        schedule = BodySchedule([body.name for body in bodies], None, seed)
         problem = LocomotionProblem(
-            controller=config.controller(), bodies=config.bodies(), simulation=config.simulation,
+            controller=config.controller(), bodies=bodies, slots=schedule.slots, simulation=config.simulation,
             fitness=config.fitness, initial_bounds=(config.optimizer.init_low, config.optimizer.init_high),
             seed=seed, threads=run.threads if threads is None else threads,
             num_actors=run.actors if actors is None else actors,
@@ -77,7 +112,7 @@ class Training:
             generator_state = problem.generator.get_state()
             problem.all_remote_problems()
             problem.generator.set_state(generator_state)
-        return cls(config=config, problem=problem, searcher=searcher, body_names=[b.name for b in problem.bodies])
+        return cls(config=config, problem=problem, searcher=searcher, schedule=schedule)
 
     def close(self) -> None:
         if self.problem.actors:
@@ -93,6 +128,8 @@ class Training:
     def step(self) -> GenerationStats:
         """Run one generation (PGPE update from the last population, then sample and evaluate)."""
         started = time.perf_counter()
+        self.plan = self.schedule.next_plan()
+        self.problem.set_plan(self.plan)
         self.searcher.step()
         self.generation += 1
         return self._stats(time.perf_counter() - started)
@@ -112,7 +149,8 @@ class Training:
         new_best = None
         if self.best is None or best.fitness > self.best.fitness:
             self.best = new_best = best
-        diverged = data.reshape(len(fitness), len(self.body_names), len(TERMS))[:, :, TERMS.index("diverged")]
+        diverged = data.reshape(len(fitness), len(self.plan.bodies), len(EVAL_DATA_TERMS))[
+            :, :, EVAL_DATA_TERMS.index("diverged")]
         return GenerationStats(
             generation=self.generation,
             best=best.fitness,
@@ -125,14 +163,14 @@ class Training:
             new_best=new_best,
             wall_seconds=seconds,
             floor_episodes=int(diverged.sum()),
-            physics_steps=len(fitness) * len(self.body_names) * self.config.simulation.steps,
+            physics_steps=len(fitness) * len(self.plan.bodies) * self.config.simulation.steps,
         )
 
     def _terms(self, row: np.ndarray) -> dict[str, dict[str, float]]:
-        per_body = row.reshape(len(self.body_names), len(TERMS))
+        per_body = row.reshape(len(self.plan.bodies), len(EVAL_DATA_TERMS))
         return {
-            name: {term: float(per_body[b, TERMS.index(term)]) for term in LOGGED_TERMS}
-            for b, name in enumerate(self.body_names)
+            name: {term: float(per_body[slot, EVAL_DATA_TERMS.index(term)]) for term in LOGGED_TERMS}
+            for slot, name in enumerate(self.plan.bodies)
         }
 
     def state(self) -> dict:
@@ -150,6 +188,8 @@ class Training:
             "population_values": None if population is None else population.access_values(keep_evals=True).clone(),
             "population_evals": None if population is None else population.access_evals().clone(),
             "problem_generator": self.problem.generator.get_state(),
+            "body_schedule": self.schedule.state(),
+            "plan": self.plan,
             "torch_rng": torch.get_rng_state(),
             "numpy_rng": np.random.get_state(),
             "python_rng": random.getstate(),
@@ -171,6 +211,9 @@ class Training:
             population.set_evals(evals)
             searcher._population = population
         self.problem.generator.set_state(state["problem_generator"])
+        if "body_schedule" in state:  # checkpoints from before body schedules drew nothing
+            self.schedule.restore(state["body_schedule"])
+            self.plan = state["plan"]
         torch.set_rng_state(state["torch_rng"])
         np.random.set_state(state["numpy_rng"])
         random.setstate(state["python_rng"])

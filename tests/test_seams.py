@@ -1,0 +1,130 @@
+"""The seams new features plug into: the controller registry, the engine factory and its checks,
+per-generation body plans, and the run directory as an observer."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from decloco.bodies import build_model, standard_body
+from decloco.controllers import CONTROLLER_NAMES, CONTROLLERS, make_controller, random_params
+from decloco.errors import UserError
+from decloco.fitness import evaluate
+from decloco.simulation import BACKENDS, SimulationConfig, make_engine
+
+SHORT = SimulationConfig(seconds=0.1)
+
+
+@pytest.fixture(scope="module")
+def robots():
+    return [build_model(standard_body(name)) for name in ("spider", "gecko")]
+
+
+def test_the_registry_drives_sizes_and_rules():
+    assert CONTROLLER_NAMES == ("decloco", "scn0", "mlp4")
+    for name, kind in CONTROLLERS.items():
+        controller = make_controller(name)
+        assert isinstance(controller, kind.build)
+        slices = list(controller.parameter_slices().values())
+        assert slices[0].start == 0 and all(a.stop == b.start for a, b in zip(slices, slices[1:]))
+        assert slices[-1].stop == controller.num_params
+    assert make_controller("scn0").neighbours == 0
+    with pytest.raises(UserError, match="decloco needs at least 1 neighbour"):
+        make_controller("decloco", neighbours=0)
+
+
+def test_the_cli_offers_exactly_the_registrys_controllers(run_cli):
+    code, _, err = run_cli("evaluate", "--random", "1", "--controller", "nosuch")
+    assert code != 0
+    assert all(name in err for name in CONTROLLER_NAMES)
+
+
+def test_the_factory_refuses_an_unknown_backend(robots):
+    assert "mujoco" in BACKENDS
+    with pytest.raises(UserError, match="unknown simulation backend 'nosuch'"):
+        make_engine(robots, SHORT, 1, backend="nosuch")
+
+
+def test_engine_run_checks_its_inputs_before_running(robots):
+    controller = make_controller("decloco")
+    params = random_params(controller, 2, 0)
+    with make_engine(robots, SHORT, 1) as engine:
+        with pytest.raises(ValueError, match="target_noise for spider must be"):
+            engine.run(controller, params, target_noise=[np.zeros((2, 3, 8)), np.zeros((2, 6, 6))])
+        with pytest.raises(ValueError, match="one array per robot"):
+            engine.run(controller, params, initial_states=[robots[0].initial_state()[None].repeat(2, 0)])
+        with pytest.raises(ValueError, match=r"params must be \(episodes x 84\)"):
+            engine.run(controller, params[:, :10])
+        with pytest.raises(ValueError, match="no robot 'ant'"):
+            engine.run(controller, params, bodies=["ant"])
+    with pytest.raises(ValueError, match="closed"):
+        engine.run(controller, params)
+
+
+def test_running_a_subset_of_bodies_equals_running_them_all(robots):
+    controller = make_controller("decloco")
+    params = random_params(controller, 3, 1)
+    with make_engine(robots, SHORT, 2) as engine:
+        everything = evaluate(engine, controller, params)
+        gecko_only = evaluate(engine, controller, params, bodies=["gecko"])
+    assert list(gecko_only.bodies) == ["gecko"]
+    np.testing.assert_array_equal(gecko_only.bodies["gecko"]["fitness"], everything.bodies["gecko"]["fitness"])
+
+
+def test_repeats_are_solution_major_and_average_into_the_fitness(robots):
+    controller = make_controller("decloco")
+    params = random_params(controller, 2, 2)
+    noise = np.random.default_rng(0).normal(0, 1e-3, (6, SHORT.num_controls, 8))
+    with make_engine(robots[:1], SHORT, 1) as engine:
+        repeated = evaluate(engine, controller, params, repeats=3, target_noise=[noise])
+        one = evaluate(engine, controller, params[1:], target_noise=[noise[4:5]])
+    episodes = repeated.per_episode["spider"]["fitness"]
+    assert episodes.shape == (2, 3)
+    assert episodes[1, 1] == one.bodies["spider"]["fitness"][0]  # row 1 * 3 + 1 met noise row 4
+    np.testing.assert_allclose(repeated.fitness, episodes.mean(axis=1))
+
+
+def test_a_body_schedule_draws_without_replacement_reproducibly_and_resumes():
+    from decloco.evolution.training import BodySchedule
+
+    pool = [f"b{i}" for i in range(10)]
+    first, second = BodySchedule(pool, 4, seed=5), BodySchedule(pool, 4, seed=5)
+    plans = [first.next_plan().bodies for _ in range(3)]
+    assert plans == [second.next_plan().bodies for _ in range(3)]
+    assert all(len(set(plan)) == 4 and set(plan) <= set(pool) for plan in plans)
+    assert len(set(plans)) > 1  # fresh draws each generation
+    saved = first.state()
+    expected = first.next_plan()
+    resumed = BodySchedule(pool, 4, seed=99)
+    resumed.restore(saved)
+    assert resumed.next_plan() == expected
+    assert BodySchedule(pool, None, seed=5).next_plan().bodies == tuple(pool)
+    with pytest.raises(ValueError):
+        BodySchedule(pool, 11, seed=0)
+
+
+def test_the_problem_evaluates_its_plan_and_ships_it_to_actors():
+    from decloco.evolution.problem import GenerationPlan, LocomotionProblem
+    from decloco.fitness import FitnessConfig
+
+    bodies = [standard_body(name) for name in ("spider", "gecko", "babya")]
+    problem = LocomotionProblem(controller=make_controller("scn0"), bodies=bodies, slots=2, simulation=SHORT,
+                                fitness=FitnessConfig(), initial_bounds=(-0.1, 0.1), seed=0, threads=1)
+    try:
+        plan = GenerationPlan(("babya", "spider"))
+        problem.set_plan(plan)
+        assert problem._make_sync_data_for_actors() == plan  # what EvoTorch sends each actor
+        remote = LocomotionProblem(controller=make_controller("scn0"), bodies=bodies, slots=2, simulation=SHORT,
+                                   fitness=FitnessConfig(), initial_bounds=(-0.1, 0.1), seed=0, threads=1)
+        remote._use_sync_data_from_main(problem._make_sync_data_for_actors())
+        assert remote.plan == plan
+        batch = problem.generate_batch(2)
+        problem.evaluate(batch)
+        data = batch.access_evals()[:, 1:].numpy()
+        with make_engine([build_model(standard_body("babya"))], SHORT, 1) as engine:
+            expected = evaluate(engine, problem.controller, batch.values.numpy())
+        np.testing.assert_array_equal(data[:, 0], expected.bodies["babya"]["fitness"])  # slot 0 is babya
+        with pytest.raises(ValueError, match="2 distinct bodies of the pool"):
+            problem.set_plan(GenerationPlan(("spider", "ant")))
+    finally:
+        problem.close()
