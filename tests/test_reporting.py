@@ -27,10 +27,9 @@ def make_run(folder, *, controller="decloco", generations=5, seconds=0.2, seed=0
     params = np.random.default_rng(seed).uniform(-1, 1, chosen.num_params)
     if config is None:
         config = {
-            "run": {"controller": controller, "bodies": list(BODIES[:1]), "seed": seed},
+            "run": {"controller": controller, "bodies": list(BODIES[:1]), "seed": seed, "popsize": 4},
             "simulation": {"seconds": seconds, "control_period": 17, "torque_limited": True},
             "fitness": {"distance_weight": 3.0, "aggregate": "min"},
-            "optimizer": {"popsize": 4},
         }
     write_params(folder / "best.json", chosen, params, config=config, generation=generations - 1,
                  fitness=-1.0, seed=seed)
@@ -171,16 +170,17 @@ def test_a_params_file_whose_controller_differs_from_its_run_is_refused(tmp_path
 
 
 @pytest.mark.parametrize("simulation, expected", [
-    ({"seconds": -1}, "seconds must be a positive number"),
-    ({"control_period": 1.5}, "control_period must be a whole number"),
-    ({"torque_limited": "yes"}, "torque_limited must be true or false"),
-    ({"timestep": 0.002}, "unknown setting 'timestep'"),
+    ({"seconds": -1}, "[simulation] seconds must be positive"),
+    ({"control_period": 1.5}, "[simulation] control_period must be a whole number"),
+    ({"torque_limited": "yes"}, "[simulation] torque_limited must be true or false"),
+    ({"timestep": 0.002}, "unknown setting [simulation] timestep"),
 ])
 def test_bad_simulation_settings_in_best_json_are_refused(tmp_path, simulation, expected):
     config = {"run": {"controller": "decloco"}, "simulation": simulation}
     run = make_run(tmp_path / "run", config=config)
     message = _error(lambda: load_solution(run))
-    assert expected in message and "config.simulation" in message
+    # Read through the same checks as a training config, naming the file they are in.
+    assert expected in message and "best.json: config" in message
 
 
 def test_bad_fitness_settings_in_best_json_are_refused(tmp_path):

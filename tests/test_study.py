@@ -14,6 +14,7 @@ MANIFEST = """\
 title = "Smoke study"
 machine = "the test machine"
 goal = "decloco"
+paper = "paper"
 
 [[group]]
 name = "decloco"
@@ -102,6 +103,7 @@ def test_report_numbers_are_the_runs_re_run(run_cli, study_dir, tmp_path):
     ('[[group]]\nname = "a"\nruns = ["missing"]\n', "missing: not a run directory"),
     ('[[group]]\nname = "a"\nrole = "hero"\nruns = ["x"]\n', "role must be one of"),
     ('goal = "b"\n[[group]]\nname = "a"\nruns = ["decloco-s0"]\n', "goal 'b' is not the name of a group"),
+    ('goal = "a"\npaper = "p"\n[[group]]\nname = "a"\nruns = ["decloco-s0"]\n', "paper 'p' is not the name of a group"),
     ('colour = 1\n', "unknown key 'colour'"),
     ('[[group\n', "not valid TOML"),
 ])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from functools import cache
 from importlib import resources
 
@@ -34,9 +35,10 @@ def reference_counts(name: str) -> tuple[int, int]:
     return entry["hinges"], entry["bricks"]
 
 
-def role(name: str) -> str:
-    """'train', 'test' or 'other': the body's role in the paper's experiment."""
-    if name in TRAIN_BODIES:
+def role(name: str, training: Sequence[str] = TRAIN_BODIES) -> str:
+    """'train' for a body of ``training`` (default: the paper's training set), 'test' for the
+    paper's test bodies, else 'other'."""
+    if name in training:
         return "train"
     if name in TEST_BODIES:
         return "test"

@@ -7,7 +7,8 @@ from pathlib import Path
 import click
 
 from decloco.errors import UserError
-from decloco.reporting.study import goal_check, load_study, ship_models, write_results
+from decloco.reporting.claims import goal_check
+from decloco.reporting.study import load_study, ship_models, write_results
 
 
 def register(cli: click.Group) -> None:
@@ -37,4 +38,4 @@ def report(manifest, output, models, threads) -> None:
     for path in written:
         click.echo(f"wrote {path}")
     check = goal_check(study.group(study.goal))
-    click.echo(f"goal ({study.goal}): {'met' if check['met'] else 'not met'}")
+    click.echo(f"goal ({study.goal}): {'met' if check.met else 'not met'}")

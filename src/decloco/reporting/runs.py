@@ -1,39 +1,37 @@
 """Reading what training left behind: a run directory, or a bare params file.
 
 A run directory holds ``config.toml``, ``generations.csv`` (one row per generation) and
-``best.json`` (a params file whose metadata carries the resolved ``config``). Everything the
+``best.json`` (a params file whose metadata carries the resolved ``config``): the names and
+columns of ``decloco.evolution.rundir``, the one schema training writes. Everything the
 reporting commands need to re-run the best solution exactly as it was trained (episode length,
 control period, torque limit, fitness formulation, training bodies) is rebuilt from that
-metadata; a bare params file without ``config`` gets the defaults. Whatever is missing or
-malformed is refused with one line that names the file.
+metadata by the same checks training applies (``config_from_dict``); a bare params file
+without ``config`` gets the defaults. Whatever is missing or malformed is refused with one
+line that names the file.
 """
 
 from __future__ import annotations
 
 import csv
-import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from decloco.bodies import TRAIN_BODIES
 from decloco.controllers import Controller, read_params
 from decloco.errors import UserError
+from decloco.evolution.config import config_from_dict, read_toml
+from decloco.evolution.rundir import BEST_FILE, CONFIG_FILE, CSV_FILE, SUMMARY_COLUMNS
 from decloco.fitness import FitnessConfig
 from decloco.simulation import SimulationConfig
 
-BEST_FILE = "best.json"
-GENERATIONS_FILE = "generations.csv"
-CONFIG_FILE = "config.toml"
-GENERATION_COLUMNS = ("generation", "best", "median", "mean", "worst", "best_ever")
+REQUIRED_COLUMNS = SUMMARY_COLUMNS[:6]  # generation … best_ever: what every figure and table reads
 
 
 @dataclass(frozen=True)
-class Solution:
-    """One controller's parameters and the settings to evaluate them as they were trained.
+class SavedSolution:
+    """A params file read back: the parameters and the settings to evaluate them as trained.
 
     params: (num_params,). training_bodies: the names (or body files) the run trained on.
     """
@@ -60,7 +58,7 @@ class Run:
     """
 
     path: Path
-    best: Solution
+    best: SavedSolution
     generations: dict[str, np.ndarray]
 
     @property
@@ -72,7 +70,7 @@ class Run:
         return self.best.controller.name
 
 
-def load_solution(path: str | Path) -> Solution:
+def load_solution(path: str | Path) -> SavedSolution:
     """The best solution of a run directory (its best.json) or of a params file."""
     path = Path(path)
     if path.is_dir():
@@ -91,7 +89,7 @@ def load_run(path: str | Path) -> Run:
     if not path.is_dir():
         raise UserError(f"{path}: not a run directory" + ("" if path.exists() else " (it does not exist)"))
     best = load_solution(path)
-    return Run(path=path, best=best, generations=read_generations(path / GENERATIONS_FILE))
+    return Run(path=path, best=best, generations=read_generations(path / CSV_FILE))
 
 
 def read_generations(path: str | Path) -> dict[str, np.ndarray]:
@@ -108,7 +106,7 @@ def read_generations(path: str | Path) -> dict[str, np.ndarray]:
     if not header:
         raise UserError(f"{path}: empty, no header row")
     header = [name.strip() for name in header]
-    missing = [name for name in GENERATION_COLUMNS if name not in header]
+    missing = [name for name in REQUIRED_COLUMNS if name not in header]
     if missing:
         raise UserError(f"{path}: not a generations log (missing column {', '.join(missing)})")
     rows = []
@@ -155,89 +153,22 @@ def running_worst(generations: dict[str, np.ndarray]) -> np.ndarray:
     return np.fmin.accumulate(generations["worst"])
 
 
-def _read_solution(path: Path, run_dir: Path | None) -> Solution:
+def _read_solution(path: Path, run_dir: Path | None) -> SavedSolution:
     controller, params, metadata = read_params(path)
-    config = metadata.get("config")
-    if config is None and run_dir is not None and (run_dir / CONFIG_FILE).is_file():
-        config = _read_toml(run_dir / CONFIG_FILE)
-        where = run_dir / CONFIG_FILE
-    else:
-        where = f"{path}: config"
-    config = {} if config is None else config
-    if not isinstance(config, dict):
+    settings, where = metadata.get("config"), f"{path}: config"
+    if settings is None and run_dir is not None and (run_dir / CONFIG_FILE).is_file():
+        settings, where = read_toml(run_dir / CONFIG_FILE), str(run_dir / CONFIG_FILE)
+    settings = {} if settings is None else settings
+    if not isinstance(settings, dict):
         raise UserError(f"{where}: must be a table of settings")
-    run = _section(config, "run", where)
-    named = run.get("controller")
+    try:
+        config = config_from_dict(settings, source=where, resolve_bodies=False)
+    except UserError as error:
+        raise UserError(f"{where}: {error}") from None
+    named = settings.get("run", {}).get("controller")
     if named is not None and named != controller.name:
         raise UserError(
             f"{path}: holds {controller.name} parameters but its run was configured for {named!r}"
         )
-    return Solution(
-        path=path,
-        controller=controller,
-        params=params,
-        simulation=_simulation_config(_section(config, "simulation", where), f"{where}.simulation"),
-        fitness=_fitness_config(_section(config, "fitness", where), f"{where}.fitness"),
-        training_bodies=_training_bodies(run.get("bodies"), f"{where}.run.bodies"),
-        metadata=metadata,
-    )
-
-
-def _read_toml(path: Path) -> dict:
-    try:
-        return tomllib.loads(path.read_text())
-    except OSError as error:
-        raise UserError(f"{path}: cannot read ({error.strerror or error})") from None
-    except tomllib.TOMLDecodeError as error:
-        raise UserError(f"{path}: not valid TOML ({error})") from None
-
-
-def _section(config: dict, name: str, where) -> dict:
-    section = config.get(name, {})
-    if not isinstance(section, dict):
-        raise UserError(f"{where}.{name}: must be a table of settings")
-    return section
-
-
-def _check_fields(cls, values: dict, where: str) -> None:
-    known = {field.name for field in dataclasses.fields(cls)}
-    unknown = sorted(set(values) - known)
-    if unknown:
-        raise UserError(f"{where}: unknown setting {unknown[0]!r} (known: {', '.join(sorted(known))})")
-
-
-def _simulation_config(values: dict, where: str) -> SimulationConfig:
-    _check_fields(SimulationConfig, values, where)
-    seconds = values.get("seconds", SimulationConfig.seconds)
-    period = values.get("control_period", SimulationConfig.control_period)
-    limited = values.get("torque_limited", SimulationConfig.torque_limited)
-    if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or not seconds > 0:
-        raise UserError(f"{where}.seconds must be a positive number, got {seconds!r}")
-    if isinstance(period, bool) or not isinstance(period, int) or period < 1:
-        raise UserError(f"{where}.control_period must be a whole number of steps >= 1, got {period!r}")
-    if not isinstance(limited, bool):
-        raise UserError(f"{where}.torque_limited must be true or false, got {limited!r}")
-    return SimulationConfig(seconds=float(seconds), control_period=period, torque_limited=limited)
-
-
-def _fitness_config(values: dict, where: str) -> FitnessConfig:
-    _check_fields(FitnessConfig, values, where)
-    try:
-        return FitnessConfig(**values)
-    except UserError as error:
-        raise UserError(f"{where}: {error}") from None
-
-
-def _training_bodies(value, where: str) -> tuple[str, ...]:
-    if value is None:
-        return TRAIN_BODIES
-    if isinstance(value, str):
-        value = [part.strip() for part in value.split(",") if part.strip()]
-    if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
-        raise UserError(f"{where}: must be a list of body names, got {value!r}")
-    names: list[str] = []
-    for entry in value:
-        for name in (TRAIN_BODIES if entry == "train" else (entry,)):
-            if name not in names:
-                names.append(name)
-    return tuple(names)
+    return SavedSolution(path=path, controller=controller, params=params, simulation=config.simulation,
+                         fitness=config.fitness, training_bodies=config.run.bodies, metadata=metadata)

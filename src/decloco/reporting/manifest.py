@@ -1,0 +1,101 @@
+"""A study manifest: the TOML file that names a study's groups of run directories.
+
+::
+
+    title = "DecLoco reproduction study"
+    machine = "2 cores (Intel Xeon, shared), MuJoCo 4.0.1"
+    goal = "decloco"                # the shipped group whose model the issue's goal is checked on
+    paper = "decloco-paper"         # optional: the group trained with the paper's exact formulation
+
+    [[group]]
+    name = "decloco"                # shipped: models/decloco.json from its best seed
+    role = "shipped"                # shipped | baseline | specialist | calibration
+    label = "DecLoco, walking formulation"
+    runs = ["walk-decloco-s0", "walk-decloco-s1"]
+    note = "optional: one sentence for the fitness-study table"
+
+Reading checks every key and every run directory before anything is simulated.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from decloco.errors import UserError
+from decloco.reporting.runs import Run, load_run
+
+ROLES = ("shipped", "baseline", "specialist", "calibration")
+TOP_KEYS = ("title", "machine", "goal", "paper", "group")
+GROUP_KEYS = ("name", "role", "label", "runs", "note")
+
+
+@dataclass(frozen=True)
+class GroupEntry:
+    """One ``[[group]]``: runs of one configuration (one per seed), loaded."""
+
+    name: str
+    role: str
+    label: str
+    note: str
+    runs: tuple[Run, ...]
+
+
+@dataclass(frozen=True)
+class Manifest:
+    title: str
+    machine: str
+    goal: str
+    paper: str | None
+    groups: tuple[GroupEntry, ...]
+
+
+def read_manifest(path: str | Path) -> Manifest:
+    """The checked manifest at ``path`` with every run directory loaded; UserError names the problem."""
+    path = Path(path)
+    try:
+        document = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise UserError(f"{path}: no such study manifest") from None
+    except tomllib.TOMLDecodeError as error:
+        raise UserError(f"{path}: not valid TOML ({error})") from None
+    unknown = set(document) - set(TOP_KEYS)
+    if unknown:
+        raise UserError(f"{path}: unknown key {sorted(unknown)[0]!r} (known: {', '.join(TOP_KEYS)})")
+    entries = document.get("group")
+    if not isinstance(entries, list) or not entries:
+        raise UserError(f"{path}: no [[group]] of runs")
+    groups: list[GroupEntry] = []
+    for index, entry in enumerate(entries, start=1):
+        groups.append(_group(entry, f"{path}: group {index}", path.parent, {group.name for group in groups}))
+    names = [group.name for group in groups]
+    goal = document.get("goal", "decloco")
+    if goal not in names:
+        raise UserError(f"{path}: goal {goal!r} is not the name of a group")
+    paper = document.get("paper")
+    if paper is not None and paper not in names:
+        raise UserError(f"{path}: paper {paper!r} is not the name of a group")
+    return Manifest(str(document.get("title", "Reproduction study")), str(document.get("machine", "not recorded")),
+                    goal, paper, tuple(groups))
+
+
+def _group(entry, where: str, folder: Path, taken: set[str]) -> GroupEntry:
+    if not isinstance(entry, dict):
+        raise UserError(f"{where}: must be a table")
+    unknown = set(entry) - set(GROUP_KEYS)
+    if unknown:
+        raise UserError(f"{where}: unknown key {sorted(unknown)[0]!r}")
+    name, role = entry.get("name"), entry.get("role", "calibration")
+    if not isinstance(name, str) or not name or name in taken:
+        raise UserError(f"{where}: needs a unique name, got {name!r}")
+    if role not in ROLES:
+        raise UserError(f"{where} ({name}): role must be one of {', '.join(ROLES)}, got {role!r}")
+    runs = entry.get("runs")
+    if not isinstance(runs, list) or not runs or not all(isinstance(run, str) for run in runs):
+        raise UserError(f"{where} ({name}): runs must be a non-empty list of run directories")
+    loaded = tuple(load_run(folder / run) for run in runs)
+    controllers = {run.controller_name for run in loaded}
+    if len(controllers) > 1:
+        raise UserError(f"{where} ({name}): its runs train different controllers ({', '.join(sorted(controllers))})")
+    return GroupEntry(name, role, str(entry.get("label", name)), str(entry.get("note", "")), loaded)
