@@ -1,4 +1,4 @@
-"""Fitness terms against hand computations on synthetic target sequences (SPEC §4)."""
+"""Fitness terms against hand computations on synthetic target sequences (README, "Fitness formulations")."""
 
 from __future__ import annotations
 
