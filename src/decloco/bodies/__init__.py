@@ -1,12 +1,13 @@
-"""Robot bodies: the module tree, the standard bodies, body files and their MuJoCo models."""
+"""Robot bodies: the module tree, the standard bodies, generated bodies, body files and their MuJoCo models."""
 
 from decloco.bodies.files import load_body_file, resolve_body
+from decloco.bodies.generator import generate_bodies
 from decloco.bodies.mjcf import RobotModel, build_model, build_spec, export_xml
 from decloco.bodies.standard import TEST_BODIES, TRAIN_BODIES, role, standard_body, standard_names
 from decloco.bodies.tree import Body, BodyError, Module, body_from_tree
 
 __all__ = [
     "Body", "BodyError", "Module", "RobotModel", "TEST_BODIES", "TRAIN_BODIES", "body_from_tree",
-    "build_model", "build_spec", "export_xml", "load_body_file", "resolve_body", "role",
+    "build_model", "build_spec", "export_xml", "generate_bodies", "load_body_file", "resolve_body", "role",
     "standard_body", "standard_names",
 ]

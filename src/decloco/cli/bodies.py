@@ -1,4 +1,4 @@
-"""``decloco bodies list | show BODY | export BODY -o FILE.xml``."""
+"""``decloco bodies list | show BODY | export BODY -o FILE.xml | generate --count N --out DIR``."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ from rich.tree import Tree
 
 from decloco.atomic import atomic_write_text
 from decloco.bodies import build_model, export_xml, resolve_body, role, standard_body, standard_names
+from decloco.bodies.generator import body_depth, generate_bodies, write_body_files
 from decloco.bodies.tree import Module
 
 
@@ -74,3 +75,30 @@ def export(body: str, output: Path, no_torque_limit: bool) -> None:
     resolved = resolve_body(body)
     atomic_write_text(output, export_xml(resolved, torque_limited=not no_torque_limit))
     click.echo(f"wrote {output} ({resolved.name}: {resolved.num_hinges} hinges, {resolved.num_bricks} bricks)")
+
+
+@bodies.command()
+@click.option("--count", required=True, type=int, help="How many bodies.")
+@click.option("--seed", default=0, show_default=True, type=int,
+              help="Body i of seed S is always the same, whatever the count.")
+@click.option("--out", "out", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Folder for the body files DIR/gen-S-NNNN.json (new, empty, or this generation's).")
+@click.option("--min-hinges", default=4, show_default=True, type=int)
+@click.option("--max-hinges", default=12, show_default=True, type=int)
+@click.option("--min-modules", default=None, type=int,
+              help="Fewest modules, the core included  [default: 12, or --max-modules if smaller]")
+@click.option("--max-modules", default=20, show_default=True, type=int, help="Most modules, the core included.")
+def generate(count: int, seed: int, out: Path, min_hinges: int, max_hinges: int, min_modules: int | None,
+             max_modules: int) -> None:
+    """Write COUNT random bodies shaped like the standard ones as body files, and list them."""
+    generated = generate_bodies(count, seed, min_hinges=min_hinges, max_hinges=max_hinges,
+                                min_modules=min_modules, max_modules=max_modules)
+    write_body_files(generated, out)
+    table = Table(title=f"{count} generated bodies, seed {seed}")
+    for column, justify in (("body", "left"), ("hinges", "right"), ("bricks", "right"), ("depth", "right"),
+                            ("mass (kg)", "right")):
+        table.add_column(column, justify=justify)
+    for body in generated:
+        table.add_row(body.name, str(body.num_hinges), str(body.num_bricks), str(body_depth(body)), f"{body.mass:.3f}")
+    Console().print(table)
+    click.echo(f"wrote {count} body files to {out}")
