@@ -58,7 +58,7 @@ def generate_bodies(count: int, seed: int, *, min_hinges: int = 4, max_hinges: i
     ``max_modules`` if that is smaller) to ``max_modules`` modules, the core included. UserError
     (one line naming the option) for limits out of range or too tight to meet.
     """
-    min_modules = default_min_modules(max_modules) if min_modules is None else min_modules
+    min_modules = _default_min_modules(max_modules) if min_modules is None else min_modules
     check_limits(count, seed, min_hinges=min_hinges, max_hinges=max_hinges, min_modules=min_modules,
                  max_modules=max_modules)
     return [
@@ -68,7 +68,7 @@ def generate_bodies(count: int, seed: int, *, min_hinges: int = 4, max_hinges: i
     ]
 
 
-def default_min_modules(max_modules: int) -> int:
+def _default_min_modules(max_modules: int) -> int:
     """The fewest modules when not given: as many as the smallest standard body, within the max."""
     return min(STANDARD_MIN_MODULES, max_modules)
 
@@ -121,7 +121,7 @@ def body_depth(body: Body) -> int:
 
 
 def vertical_hinge_share(body: Body) -> float:
-    """Share of the body's hinges whose axis is vertical (those that swing sideways when flat)."""
+    """Share of a flat body's hinges whose axis is vertical at rest (they swing what hangs on them sideways)."""
     vertical = 0
 
     def visit(module: Module, roll: float) -> None:

@@ -83,14 +83,14 @@ def export(body: str, output: Path, no_torque_limit: bool) -> None:
               help="Body i of seed S is always the same, whatever the count.")
 @click.option("--out", "out", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Folder for the body files DIR/gen-S-NNNN.json (new, empty, or this generation's).")
-@click.option("--min-hinges", default=4, show_default=True, type=int)
-@click.option("--max-hinges", default=12, show_default=True, type=int)
+@click.option("--min-hinges", default=4, show_default=True, type=int, help="Fewest hinges.")
+@click.option("--max-hinges", default=12, show_default=True, type=int, help="Most hinges.")
 @click.option("--min-modules", default=None, type=int,
-              help="Fewest modules, the core included  [default: 12, or --max-modules if smaller]")
+              help="Fewest modules, the core included.  [default: 12, or --max-modules if smaller]")
 @click.option("--max-modules", default=20, show_default=True, type=int, help="Most modules, the core included.")
 def generate(count: int, seed: int, out: Path, min_hinges: int, max_hinges: int, min_modules: int | None,
              max_modules: int) -> None:
-    """Write COUNT random bodies shaped like the standard ones as body files, and list them."""
+    """Write random bodies shaped like the standard ones as body files, and list them."""
     generated = generate_bodies(count, seed, min_hinges=min_hinges, max_hinges=max_hinges,
                                 min_modules=min_modules, max_modules=max_modules)
     write_body_files(generated, out)
