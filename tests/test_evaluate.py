@@ -165,7 +165,7 @@ def test_random_defaults_to_the_training_bodies(run_cli):
 
 
 def test_evaluate_json_of_a_params_file_with_repeats(run_cli, params_file):
-    code, out, _ = run_cli("evaluate", str(params_file), "--repeats", "2", "--json", "--threads", "2")
+    code, out, _ = run_cli("evaluate", str(params_file), "--deterministic", "--repeats", "2", "--json", "--threads", "2")
     assert code == 0
     document = json.loads(out)
     assert document["solutions"] == 1 and document["repeats"] == 2 and document["seconds"] == 0.2
@@ -175,8 +175,8 @@ def test_evaluate_json_of_a_params_file_with_repeats(run_cli, params_file):
 
 
 def test_evaluate_prints_a_table_grouped_by_set_with_effect_sizes(run_cli, params_file):
-    code, out, _ = run_cli("evaluate", str(params_file), "--repeats", "2", "--bodies", "train,test,park",
-                           "--threads", "2")
+    code, out, _ = run_cli("evaluate", str(params_file), "--deterministic", "--repeats", "2",
+                           "--bodies", "train,test,park", "--threads", "2")
     assert code == 0
     for text in ("training", "test", "other", "babya", "park", "displacement (m)", "speed (m/s)",
                  "Cohen's d", "Cliff's δ", "n = 2 vs 1", "generalisation ratio", "(deterministic)"):

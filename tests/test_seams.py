@@ -89,16 +89,16 @@ def test_a_body_schedule_draws_without_replacement_reproducibly_and_resumes():
 
     pool = [f"b{i}" for i in range(10)]
     first, second = BodySchedule(pool, 4, seed=5), BodySchedule(pool, 4, seed=5)
-    plans = [first.next_plan().bodies for _ in range(3)]
-    assert plans == [second.next_plan().bodies for _ in range(3)]
+    plans = [first.next_bodies() for _ in range(3)]
+    assert plans == [second.next_bodies() for _ in range(3)]
     assert all(len(set(plan)) == 4 and set(plan) <= set(pool) for plan in plans)
     assert len(set(plans)) > 1  # fresh draws each generation
     saved = first.state()
-    expected = first.next_plan()
+    expected = first.next_bodies()
     resumed = BodySchedule(pool, 4, seed=99)
     resumed.restore(saved)
-    assert resumed.next_plan() == expected
-    assert BodySchedule(pool, None, seed=5).next_plan().bodies == tuple(pool)
+    assert resumed.next_bodies() == expected
+    assert BodySchedule(pool, None, seed=5).next_bodies() == tuple(pool)
     with pytest.raises(ValueError):
         BodySchedule(pool, 11, seed=0)
 

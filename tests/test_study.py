@@ -88,7 +88,8 @@ def test_report_numbers_are_the_runs_re_run(run_cli, study_dir, tmp_path):
     """The goal table's dx equals `decloco evaluate` of the shipped model."""
     out, models = tmp_path / "results.md", tmp_path / "models"
     assert run_cli("report", str(study_dir / "study.toml"), "--out", str(out), "--models", str(models))[0] == 0
-    code, stdout, _ = run_cli("evaluate", str(models / "decloco.json"), "--bodies", "babya,gecko", "--json")
+    code, stdout, _ = run_cli("evaluate", str(models / "decloco.json"), "--bodies", "babya,gecko", "--deterministic",
+                              "--json")
     assert code == 0
     bodies = json.loads(stdout)["bodies"]
     goal_rows = out.read_text().split("## The goal", 1)[1].split("## Figures", 1)[0]

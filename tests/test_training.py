@@ -181,13 +181,22 @@ def test_best_json_reproduces_its_fitness(uninterrupted):
     from decloco.bodies import build_model, resolve_body
     from decloco.fitness import evaluate
     from decloco.simulation import Engine
+    from decloco.simulation.perturbation import episode_perturbations
 
     controller, params, metadata = read_params(uninterrupted / "best.json")
     config = config_from_params_metadata(metadata)
     robots = [build_model(resolve_body(b), torque_limited=config.simulation.torque_limited) for b in config.run.bodies]
-    with Engine(robots, config=config.simulation, threads=1) as engine:
-        evaluation = evaluate(engine, controller, params[None], config.fitness)
+    # The episodes it was scored on: its generation's micro-perturbation draws, from the run's seed.
+    simulation, repeats = config.simulation, config.fitness.repeats
+    assert simulation.perturbation > 0 and repeats == 2  # the smoke preset trains on perturbed episodes
+    key = (config.run.seed, metadata["generation"])
+    noise = [episode_perturbations(r.body.name, r.num_hinges, simulation.num_controls, simulation.perturbation, key,
+                                   repeats, 1) for r in robots]
+    with Engine(robots, config=simulation, threads=1) as engine:
+        evaluation = evaluate(engine, controller, params[None], config.fitness, repeats=repeats, target_noise=noise)
+        unperturbed = evaluate(engine, controller, params[None], config.fitness)
     assert evaluation.fitness[0] == metadata["fitness"]
+    assert unperturbed.fitness[0] != metadata["fitness"]
 
 
 def test_an_existing_run_directory_is_never_overwritten(uninterrupted, run_cli):

@@ -9,8 +9,9 @@ core's forward (x) displacement:
 - F = D − w_m · M − w_a · σ_A
 
 where w (``movement_warmup``, in control steps, default 0) lets the first steps go unpenalised.
-A solution's fitness is the min (the paper) or the mean of F over its bodies. A diverged
-episode scores ``FITNESS_FLOOR``.
+A solution's fitness is the min (the paper) or the mean over its bodies of F, averaged over
+``repeats`` micro-perturbed episodes per body (1: the paper's single deterministic episode). A
+diverged episode scores ``FITNESS_FLOOR``.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ class FitnessConfig:
     distance: str = "squared"
     aggregate: str = "min"
     movement_warmup: int = 0
+    repeats: int = 1  # episodes per (solution, body); a body's fitness is their mean
 
     def __post_init__(self):
         if self.distance not in DISTANCE_FORMS:
@@ -51,6 +53,8 @@ class FitnessConfig:
             raise UserError(f"fitness.aggregate must be one of {', '.join(AGGREGATES)}, got {self.aggregate!r}")
         if isinstance(self.movement_warmup, bool) or not isinstance(self.movement_warmup, int) or self.movement_warmup < 0:
             raise UserError(f"fitness.movement_warmup must be a whole number of control steps >= 0, got {self.movement_warmup!r}")
+        if isinstance(self.repeats, bool) or not isinstance(self.repeats, int) or self.repeats < 1:
+            raise UserError(f"fitness.repeats must be a whole number of episodes >= 1, got {self.repeats!r}")
 
     def as_dict(self) -> dict:
         return asdict(self)

@@ -17,6 +17,9 @@ from decloco.fitness import FitnessConfig
 from decloco.reporting.evaluation import GROUP_TITLES, GROUPS, Report, evaluate_solutions, select_bodies
 from decloco.reporting.runs import load_solution
 from decloco.simulation import SimulationConfig
+from decloco.simulation.perturbation import DEFAULT_SIGMA
+
+DEFAULT_REPEATS = 16
 
 
 def register(cli: click.Group) -> None:
@@ -31,18 +34,34 @@ def register(cli: click.Group) -> None:
               help="With --random: the controller to draw for (default decloco).")
 @click.option("--bodies", metavar="train|test|all|NAME,...",
               help="Bodies to evaluate, comma-separated (default: train,test for a solution; train for --random).")
-@click.option("--repeats", type=int, default=1, show_default=True,
-              help="Episodes per (solution, body), run as one batch; their spread shows determinism.")
+@click.option("--repeats", type=int, default=None,
+              help=f"Episodes per (solution, body), run as one batch (default {DEFAULT_REPEATS}; 1 with --deterministic).")
+@click.option("--perturb", type=float, default=None, metavar="SIGMA",
+              help=f"Micro-perturbation: N(0, SIGMA) rad on every joint target, fresh per repeat (default {DEFAULT_SIGMA:g}).")
+@click.option("--deterministic", is_flag=True,
+              help="The unperturbed episode (the paper's); with --repeats, its determinism check.")
 @click.option("--noise", type=float, metavar="SIGMA",
-              help="Random initial yaw and N(0, SIGMA) joint-target noise, different per repeat.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of --random and of --noise.")
+              help="Instead of the perturbation: random initial yaw and N(0, SIGMA) joint-target noise per repeat.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of --random and of the repeats' draws.")
 @click.option("--seconds", type=float, help="Episode length (default: the run's, or 6 s).")
 @click.option("--threads", type=int, help="Simulation threads (default: all cores).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of tables.")
-def evaluate(source, random_count, controller, bodies, repeats, noise, seed, seconds, threads, as_json) -> None:
-    """Fitness, its terms, displacement and speed per body, with training vs test effect sizes."""
+def evaluate(source, random_count, controller, bodies, repeats, perturb, deterministic, noise, seed, seconds, threads,
+             as_json) -> None:
+    """Per body, the distribution of displacement and fitness over micro-perturbed episodes
+    (median, p10-p90), the fitness terms, and training vs test effect sizes."""
     if (source is None) == (random_count is None):
         raise UserError("evaluate: give either RUN_DIR|PARAMS_FILE or --random N")
+    if deterministic and (perturb is not None or noise is not None):
+        raise UserError("--deterministic runs the unperturbed episode: it takes neither --perturb nor --noise")
+    if noise is not None and perturb is not None:
+        raise UserError("--noise and --perturb are two measures: choose one")
+    if repeats is None:
+        repeats = 1 if deterministic else DEFAULT_REPEATS
+    if deterministic or noise is not None:
+        perturb = None
+    elif perturb is None:
+        perturb = DEFAULT_SIGMA
     if source is not None:
         solution = load_solution(source)
         if controller is not None and controller != solution.controller.name:
@@ -68,7 +87,7 @@ def evaluate(source, random_count, controller, bodies, repeats, noise, seed, sec
         raise UserError(f"--threads must be at least 1, got {threads}")
     report = evaluate_solutions(
         chosen, params, select_bodies(bodies, training), simulation=simulation, fitness=fitness,
-        training=training, repeats=repeats, noise=noise, seed=seed, threads=threads,
+        training=training, repeats=repeats, noise=noise, perturb=perturb, seed=seed, threads=threads,
     )
     if as_json:
         click.echo(json.dumps(report.to_json()))
@@ -77,14 +96,21 @@ def evaluate(source, random_count, controller, bodies, repeats, noise, seed, sec
 
 
 def print_report(report: Report, title: str, console: Console) -> None:
-    """One table per evaluation, bodies grouped training / test / other, then the group statistics."""
+    """One table per evaluation, bodies grouped training / test / other, then the group statistics.
+
+    dx and F are medians over the repeats with [p10, p90] (means over solutions when there
+    are several); the terms are means over the repeats."""
     many = report.solutions > 1
     episode = f"{report.simulation.seconds:g} s episodes, {report.repeats} repeat{'s' * (report.repeats > 1)}"
     if report.noise is not None:
         episode += f", noise σ {report.noise:g} and random yaw (seed {report.seed})"
+    elif report.perturb is not None:
+        episode += f", micro-perturbed: N(0, {report.perturb:g}) rad on every target (seed {report.seed})"
+    else:
+        episode += ", unperturbed"
     table = Table(title=f"{title}\n{episode}" + (f"\nmean over {report.solutions} solutions" if many else ""))
-    for column in ("body", "hinges", "fitness", "distance", "movement", "asymmetry",
-                   "displacement (m)", "speed (m/s)", "σ fitness", "σ displ. (m)", "diverged"):
+    for column in ("body", "hinges", "displacement (m)", "p10, p90", "fitness", "p10, p90 ", "distance",
+                   "movement", "asymmetry", "speed (m/s)", "diverged"):
         table.add_column(column, justify="left" if column == "body" else "right")
     first = True
     for group in GROUPS:
@@ -99,13 +125,16 @@ def print_report(report: Report, title: str, console: Console) -> None:
             diverged = int(body.terms["diverged"].sum())
             table.add_row(
                 body.name, str(body.num_hinges),
-                *(f"{body.mean(term).mean():.4f}" for term in ("fitness", "distance", "movement", "asymmetry")),
-                f"{body.mean('displacement_x').mean():+.4f}", f"{body.mean('speed').mean():+.4f}",
-                f"{body.spread('fitness').mean():.3g}", f"{body.spread('displacement_x').mean():.3g}",
+                f"{body.median('displacement_x').mean():+.4f}",
+                f"{body.quantile('displacement_x', 0.1).mean():+.3f}, {body.quantile('displacement_x', 0.9).mean():+.3f}",
+                f"{body.median('fitness').mean():.4f}",
+                f"{body.quantile('fitness', 0.1).mean():.3f}, {body.quantile('fitness', 0.9).mean():.3f}",
+                *(f"{body.mean(term).mean():.4f}" for term in ("distance", "movement", "asymmetry")),
+                f"{body.median('speed').mean():+.4f}",
                 f"{diverged}/{body.terms['diverged'].size}" if diverged else "0",
             )
     console.print(table)
-    aggregate = f"{report.fitness_config.aggregate} over these {len(report.bodies)} bodies"
+    aggregate = f"{report.fitness_config.aggregate} over these {len(report.bodies)} bodies of each body's mean fitness"
     if many:
         f = report.fitness
         console.print(f"fitness ({aggregate}): best {f.max():.4f}, median {np.median(f):.4f}, "

@@ -104,11 +104,11 @@ _COUNTS = {
     ("run", "neighbours"): 0, ("run", "sinusoids"): 1, ("run", "hidden"): 1, ("run", "generations"): 1,
     ("run", "popsize"): 2, ("run", "seed"): 0, ("run", "threads"): 0, ("run", "actors"): 0,
     ("run", "checkpoint_every"): 1, ("run", "read_best_at"): 1,
-    ("simulation", "control_period"): 1, ("fitness", "movement_warmup"): 0,
+    ("simulation", "control_period"): 1, ("fitness", "movement_warmup"): 0, ("fitness", "repeats"): 1,
 }
 _POSITIVE = {("simulation", "seconds"), ("optimizer", "radius_init"), ("optimizer", "max_speed"),
              ("optimizer", "center_learning_rate")}
-_NON_NEGATIVE = {("optimizer", "stdev_learning_rate")}
+_NON_NEGATIVE = {("optimizer", "stdev_learning_rate"), ("simulation", "perturbation")}
 _MAX_SEED = 2**63 - 1
 
 
@@ -222,6 +222,9 @@ def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool
                         "each actor evaluates a slice of the population")
     if config.simulation.steps < 1:
         raise UserError(f"[simulation] seconds is shorter than one physics step, got {config.simulation.seconds!r}")
+    if config.fitness.repeats > 1 and config.simulation.perturbation == 0:
+        raise UserError(f"[fitness] repeats = {config.fitness.repeats} needs [simulation] perturbation > 0: "
+                        "unperturbed episodes repeat exactly")
     if config.fitness.movement_warmup >= config.simulation.num_controls - 1:
         raise UserError(f"[fitness] movement_warmup ({config.fitness.movement_warmup}) must be below the episode's "
                         f"{config.simulation.num_controls} control steps minus 1")

@@ -12,6 +12,10 @@ episode of the plan together. Besides the fitness, every per-body term of every 
 back as EvoTorch evaluation data, so the terms reach the main process whether the batch was
 evaluated here or by actors.
 
+With ``[fitness] repeats`` K and ``[simulation] perturbation`` σ > 0, every solution runs K
+micro-perturbed episodes per body, the draws keyed by the plan (the same for every solution of
+the generation, fresh each generation); a body's terms are their means.
+
 Evaluation data columns, per body slot i of the plan (its i-th body): that body's
 ``EVAL_DATA_TERMS`` (fitness, distance, movement, asymmetry, displacement_x, diverged
 episodes).
@@ -30,15 +34,18 @@ from decloco.bodies import Body, build_model
 from decloco.controllers import Controller
 from decloco.fitness import FitnessConfig, evaluate
 from decloco.simulation import EpisodeEngine, SimulationConfig, default_threads, make_engine
+from decloco.simulation.perturbation import episode_perturbations
 
 EVAL_DATA_TERMS = ("fitness", "distance", "movement", "asymmetry", "displacement_x", "diverged")
 
 
 @dataclass(frozen=True)
 class GenerationPlan:
-    """What one generation is evaluated on, the same for every solution of it: body names of the pool."""
+    """What one generation is evaluated on, the same for every solution of it: body names of the
+    pool, and the key of its micro-perturbation draws (None: unperturbed episodes)."""
 
     bodies: tuple[str, ...]
+    perturbation_key: tuple[int, ...] | None = None
 
 
 class LocomotionProblem(Problem):
@@ -120,7 +127,17 @@ class LocomotionProblem(Problem):
 
     def _evaluate_batch(self, batch: SolutionBatch) -> None:
         params = batch.values.detach().cpu().numpy().astype(np.float64, copy=False)
-        evaluation = evaluate(self.engine(), self.controller, params, self.fitness_config, bodies=self.plan.bodies)
+        engine, plan, repeats = self.engine(), self.plan, self.fitness_config.repeats
+        options = {}
+        if plan.perturbation_key is not None:
+            hinges = {robot.body.name: robot.num_hinges for robot in engine.robots}
+            options["target_noise"] = [
+                episode_perturbations(name, hinges[name], self.simulation.num_controls, self.simulation.perturbation,
+                                      plan.perturbation_key, repeats, len(params))
+                for name in plan.bodies
+            ]
+        evaluation = evaluate(engine, self.controller, params, self.fitness_config, repeats=repeats,
+                              bodies=plan.bodies, **options)
         data = np.empty((len(params), len(EVAL_DATA_TERMS) * self.slots))
         for slot, name in enumerate(self.plan.bodies):
             terms = evaluation.bodies[name]

@@ -50,11 +50,11 @@ class BodySchedule:
     def slots(self) -> int:
         return len(self.pool) if self.per_generation is None else self.per_generation
 
-    def next_plan(self) -> GenerationPlan:
+    def next_bodies(self) -> tuple[str, ...]:
         if self.per_generation is None:
-            return GenerationPlan(tuple(self.pool))
+            return tuple(self.pool)
         drawn = self._rng.choice(len(self.pool), size=self.per_generation, replace=False)
-        return GenerationPlan(tuple(self.pool[index] for index in drawn))
+        return tuple(self.pool[index] for index in drawn)
 
     def state(self) -> dict:
         return self._rng.bit_generator.state
@@ -128,7 +128,9 @@ class Training:
     def step(self) -> GenerationStats:
         """Run one generation (PGPE update from the last population, then sample and evaluate)."""
         started = time.perf_counter()
-        self.plan = self.schedule.next_plan()
+        perturbed = self.config.simulation.perturbation > 0
+        key = (self.config.run.seed, self.generation + 1) if perturbed else None  # fresh draws each generation
+        self.plan = GenerationPlan(self.schedule.next_bodies(), perturbation_key=key)
         self.problem.set_plan(self.plan)
         self.searcher.step()
         self.generation += 1
@@ -163,7 +165,7 @@ class Training:
             new_best=new_best,
             wall_seconds=seconds,
             floor_episodes=int(diverged.sum()),
-            physics_steps=len(fitness) * len(self.plan.bodies) * self.config.simulation.steps,
+            physics_steps=len(fitness) * len(self.plan.bodies) * self.config.fitness.repeats * self.config.simulation.steps,
         )
 
     def _terms(self, row: np.ndarray) -> dict[str, dict[str, float]]:

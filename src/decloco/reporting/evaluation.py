@@ -1,11 +1,13 @@
 """Evaluating solutions per body, with repeats, for the paper's §3.4 tests (README, "Evaluation").
 
 Every (solution, repeat) is one row of one batch: the parameters are tiled and the engine runs
-them all in one call per body, never a Python loop over episodes. Without noise an episode is
-a pure function of (body, parameters, config), so repeats are identical and their spread, 0,
-is the determinism check the paper reports. With noise (a random initial yaw and Gaussian
-joint-target noise) repeats differ; the noise of a (repeat, body) depends only on the seed,
-the repeat index and the body's name, so every solution meets the same noise (a fair
+them all in one call per body, never a Python loop over episodes. A result is a distribution:
+by default the repeats are micro-perturbed episodes (``simulation.perturbation``) and a body's
+numbers are their median with p10-p90. Without perturbation an episode is a pure function of
+(body, parameters, config), so repeats are identical and their spread, 0, is the determinism
+check the paper reports. With noise (a random initial yaw and Gaussian joint-target noise, a
+robustness test) repeats differ too. The draws of a (repeat, body) depend only on the seed,
+the repeat index and the body's name, so every solution meets the same draws (a fair
 comparison) and a body's numbers do not depend on which other bodies were evaluated.
 """
 
@@ -25,11 +27,13 @@ from decloco.errors import UserError
 from decloco.fitness import FITNESS_TERMS, FitnessConfig, evaluate
 from decloco.reporting.statistics import GroupComparison, compare_groups, generalisation_ratio
 from decloco.simulation import SimulationConfig, make_engine
+from decloco.simulation.perturbation import episode_perturbations
 
 GROUPS = ("train", "test", "other")
 GROUP_TITLES = {"train": "training", "test": "test", "other": "other"}
 REPORTED_TERMS = (*FITNESS_TERMS, "displacement_x")  # per body, with their spread over repeats
 EXTRA_TERMS = ("speed", "displacement_xy")
+DISTRIBUTION_TERMS = ("displacement_x", "fitness")  # reported as median, p10, p90 and every episode
 
 
 def select_bodies(selection: str, training: Sequence[str] = TRAIN_BODIES) -> list[Body]:
@@ -76,6 +80,13 @@ class BodyReport:
         """(solutions,) mean over repeats."""
         return self.terms[term].mean(axis=1)
 
+    def quantile(self, term: str, q: float) -> np.ndarray:
+        """(solutions,) the q-quantile over repeats (0.5: the median; linear interpolation)."""
+        return np.quantile(self.terms[term], q, axis=1)
+
+    def median(self, term: str) -> np.ndarray:
+        return self.quantile(term, 0.5)
+
     def spread(self, term: str) -> np.ndarray:
         """(solutions,) standard deviation over repeats (ddof 0), exactly 0 for identical repeats.
 
@@ -104,6 +115,7 @@ class Report:
     bodies: dict[str, BodyReport]
     effect_sizes: dict[str, GroupComparison] = field(default_factory=dict)
     generalisation: float = math.nan
+    perturb: float | None = None
 
     @property
     def solutions(self) -> int:
@@ -125,6 +137,9 @@ class Report:
             entry["spread"] = {term: body.spread(term).tolist() for term in REPORTED_TERMS}
             entry["group"] = body.group
             entry["hinges"] = body.num_hinges
+            for key, q in (("median", 0.5), ("p10", 0.1), ("p90", 0.9)):
+                entry[key] = {term: body.quantile(term, q).tolist() for term in DISTRIBUTION_TERMS}
+            entry["episodes"] = {term: body.terms[term].tolist() for term in DISTRIBUTION_TERMS}
             bodies[name] = entry
         document = {
             "solutions": self.solutions,
@@ -135,6 +150,7 @@ class Report:
             "repeats": self.repeats,
             "seconds": self.simulation.seconds,
             "noise": self.noise,
+            "perturb": self.perturb,
             "seed": self.seed,
             "groups": {group: [b.name for b in self.group(group)] for group in GROUPS},
             "effect_size": {term: comparison.as_dict() for term, comparison in self.effect_sizes.items()},
@@ -147,11 +163,14 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
                        simulation: SimulationConfig = SimulationConfig(),
                        fitness: FitnessConfig = FitnessConfig(),
                        training: Sequence[str] = TRAIN_BODIES, repeats: int = 1,
-                       noise: float | None = None, seed: int = 0, threads: int | None = None) -> Report:
+                       noise: float | None = None, perturb: float | None = None, seed: int = 0,
+                       threads: int | None = None) -> Report:
     """Run every row of ``params`` (solutions x num_params) ``repeats`` times on every body.
 
-    noise: None for the deterministic episodes of training; a σ ≥ 0 adds a uniform random
-    initial yaw in [−π, π) and N(0, σ) noise on every joint target, different per repeat.
+    perturb: a σ > 0 makes the repeats micro-perturbed episodes (``simulation.perturbation``:
+    N(0, σ) on every joint target, draws from (seed, repeat, body)); None or 0 keeps the
+    deterministic episodes of the paper. noise (a robustness test, not combined with perturb):
+    a σ ≥ 0 adds a uniform random initial yaw in [−π, π) and N(0, σ) noise on every joint target.
     """
     params = np.atleast_2d(np.asarray(params, dtype=np.float64))
     if params.shape[1] != controller.num_params:
@@ -162,6 +181,11 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
         raise UserError(f"--repeats must be at least 1, got {repeats}")
     if noise is not None and not (noise >= 0 and math.isfinite(noise)):
         raise UserError(f"--noise must be a finite σ >= 0, got {noise}")
+    if perturb is not None and not (perturb >= 0 and math.isfinite(perturb)):
+        raise UserError(f"the perturbation must be a finite σ >= 0, got {perturb}")
+    if noise is not None and perturb:
+        raise UserError("noise and perturbation are two measures: choose one")
+    perturb = perturb or None
     if not bodies:
         raise UserError("no bodies to evaluate")
     solutions = len(params)
@@ -170,6 +194,10 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
     if noise is not None:
         inputs = [_noise_inputs(robot, simulation, repeats, solutions, noise, seed) for robot in robots]
         options = {"initial_states": [i[0] for i in inputs], "target_noise": [i[1] for i in inputs]}
+    elif perturb is not None:
+        options = {"target_noise": [
+            episode_perturbations(robot.body.name, robot.num_hinges, simulation.num_controls, perturb, (seed,),
+                                  repeats, solutions) for robot in robots]}
     with make_engine(robots, simulation, threads) as engine:
         evaluation = evaluate(engine, controller, params, fitness, repeats=repeats, **options)
 
@@ -183,15 +211,16 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
         shaped["speed"] = shaped["displacement_x"] / seconds
         reports[name] = BodyReport(name, role(name, training), robot.num_hinges, shaped)
 
-    report = Report(controller, simulation, fitness, repeats, noise, seed, evaluation.fitness, reports)
+    report = Report(controller, simulation, fitness, repeats, noise, seed, evaluation.fitness, reports, perturb=perturb)
     train, test = report.group("train"), report.group("test")
     if train and test:
+        # One sample per body: its median over the repeats (the value itself without perturbation).
         for term in ("fitness", "displacement_x"):
             report.effect_sizes[term] = compare_groups(
-                [b.mean(term) for b in train], [b.mean(term) for b in test]
+                [b.median(term) for b in train], [b.median(term) for b in test]
             )
         report.generalisation = generalisation_ratio(
-            [b.mean("displacement_x") for b in train], [b.mean("displacement_x") for b in test]
+            [b.median("displacement_x") for b in train], [b.median("displacement_x") for b in test]
         )
     return report
 

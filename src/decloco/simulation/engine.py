@@ -37,11 +37,14 @@ CHUNK_SIZE = 1  # episodes per rollout work item: with a few dozen episodes, the
 
 @dataclass(frozen=True)
 class SimulationConfig:
-    """Episode length and control period (README, "The MuJoCo model") and the servo torque limit switch."""
+    """Episode length and control period (README, "The MuJoCo model"), the servo torque limit
+    switch, and the σ (rad) of training's micro-perturbed episodes (0: the paper's deterministic
+    episodes; ``simulation.perturbation``; the engine itself takes the draws as target noise)."""
 
     seconds: float = 6.0
     control_period: int = 17
     torque_limited: bool = True
+    perturbation: float = 0.0
 
     @property
     def steps(self) -> int:
