@@ -155,9 +155,11 @@ def test_smoke_training_writes_every_artefact(tmp_path, run_cli):
         # the generation's best is the min over its bodies (the paper's aggregate)
         assert float(row["best"]) == min(float(row["spider_fitness"]), float(row["gecko_fitness"]))
 
-    controller, params, metadata = read_params(out / "best.json")
+    controller, params, metadata = read_params(out / "best_sample.json")
     assert controller.name == "decloco" and params.shape == (controller.num_params,)
     assert metadata["fitness"] == max(float(row["best"]) for row in rows)
+    assert read_params(out / "best.json")[2]["kind"] == "selected"  # chosen on perturbed episodes
+    assert (out / "center.json").exists()
     assert metadata["seed"] == 0 and metadata["generation"] in (1, 2)
     assert set(metadata["terms"]) == {"spider", "gecko"}
     rebuilt = config_from_params_metadata(metadata)  # reporting needs nothing but best.json
@@ -177,13 +179,13 @@ def test_best_of_the_generation_read_at_is_kept(uninterrupted):
     assert float(rows[1]["spider_fitness"]) == metadata["terms"]["spider"]["fitness"]
 
 
-def test_best_json_reproduces_its_fitness(uninterrupted):
+def test_best_sample_json_reproduces_its_fitness(uninterrupted):
     from decloco.bodies import build_model, resolve_body
     from decloco.fitness import evaluate
     from decloco.simulation import Engine
     from decloco.simulation.perturbation import episode_perturbations
 
-    controller, params, metadata = read_params(uninterrupted / "best.json")
+    controller, params, metadata = read_params(uninterrupted / "best_sample.json")
     config = config_from_params_metadata(metadata)
     robots = [build_model(resolve_body(b), torque_limited=config.simulation.torque_limited) for b in config.run.bodies]
     # The episodes it was scored on: its generation's micro-perturbation draws, from the run's seed.
@@ -218,7 +220,7 @@ def test_stop_and_resume_equals_uninterrupted(tmp_path, smoke3_file, uninterrupt
     code, _, stderr = run_cli("train", "--resume", str(out), "--generations", "3", "--threads", "1")
     assert code == 0, stderr
     assert without_wall_time(csv_rows(out)) == without_wall_time(csv_rows(uninterrupted))
-    for name in ("best.json", "best_gen2.json"):
+    for name in ("best.json", "best_sample.json", "center.json", "best_gen2.json"):
         resumed, reference = (json.loads((run / name).read_text()) for run in (out, uninterrupted))
         assert resumed["config"]["run"].pop("threads") == 1
         reference["config"]["run"].pop("threads")

@@ -19,6 +19,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 from decloco.controllers import CONTROLLER_NAMES
 from decloco.errors import UserError
 from decloco.evolution import PRESETS, GenerationStats, Observer, RunInfo, load_config
+from decloco.evolution.records import Selection
 
 # Flags that set a [run] key, and the key.
 RUN_FLAGS = {"controller": "controller", "bodies": "bodies", "generations": "generations", "popsize": "popsize",
@@ -156,6 +157,17 @@ class ProgressDisplay(Observer):
                 f"best ever {stats.best_ever:.4g}  {fields['speed']} steps/s  {stats.wall_seconds:.1f} s  "
                 f"left {fields['left']}{floor}", highlight=False, soft_wrap=True,
             )
+
+    def selected(self, selection: Selection) -> None:
+        if self.progress is not None:
+            self.progress.stop()
+            self.progress = None
+        measure, chosen = selection.measure, selection.chosen
+        scores = ", ".join(f"{label} {fitness:.4g}" for label, fitness in zip(selection.labels, measure.fitness))
+        self.console.print(
+            f"selection on {measure.repeats} perturbed episodes per body (σ {measure.perturbation:g}): {scores}; "
+            f"best.json is the {selection.labels[chosen]} (mean of per-body median dx "
+            f"{measure.mean_median_displacement(chosen):+.3f} m)", highlight=False, soft_wrap=True)
 
     def finished(self, info: RunInfo, completed: bool) -> None:
         if self.progress is not None:

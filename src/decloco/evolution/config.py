@@ -9,11 +9,12 @@ symmetric sampling, each is one ``UserError`` line that names the key.
 Sections::
 
     [run]         controller, neighbours, sinusoids, hidden, bodies, generations, popsize,
-                  seed, threads, actors, checkpoint_every, read_best_at
+                  seed, threads, actors, checkpoint_every, read_best_at, center_every,
+                  candidates, select_repeats
     [simulation]  -> decloco.simulation.SimulationConfig(**section)
     [fitness]     -> decloco.fitness.FitnessConfig(**section)
     [optimizer]   radius_init, max_speed, center_learning_rate, momentum,
-                  stdev_learning_rate, ranking, symmetric, init_low, init_high
+                  stdev_learning_rate, ranking, symmetric, init_low, init_high, algorithm
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from decloco.simulation import SimulationConfig
 PRESETS = ("paper", "quick", "smoke")
 SECTIONS = ("run", "simulation", "fitness", "optimizer")
 RANKINGS = ("centered", "linear", "nes", "normalized", "raw")  # evotorch.tools.ranking.rankers
+ALGORITHMS = ("pgpe", "snes", "cmaes")
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,9 @@ class RunConfig:
     actors: int = 0
     checkpoint_every: int = 1
     read_best_at: int = 150
+    center_every: int = 5  # generations between perturbed measures of the centre (0: never)
+    candidates: int = 4  # measured at the end: the centre and the best samples seen
+    select_repeats: int = 16  # perturbed episodes per body for the centre and the candidates
 
 
 @dataclass(frozen=True)
@@ -68,6 +73,7 @@ class OptimizerConfig:
     symmetric: bool = True
     init_low: float = -1.0
     init_high: float = 1.0
+    algorithm: str = "pgpe"  # pgpe | snes | cmaes (evolution/searchers.py)
 
 
 @dataclass(frozen=True)
@@ -103,7 +109,8 @@ _SECTION_TYPES = {"run": RunConfig, "simulation": SimulationConfig, "fitness": F
 _COUNTS = {
     ("run", "neighbours"): 0, ("run", "sinusoids"): 1, ("run", "hidden"): 1, ("run", "generations"): 1,
     ("run", "popsize"): 2, ("run", "seed"): 0, ("run", "threads"): 0, ("run", "actors"): 0,
-    ("run", "checkpoint_every"): 1, ("run", "read_best_at"): 1,
+    ("run", "checkpoint_every"): 1, ("run", "read_best_at"): 1, ("run", "center_every"): 0,
+    ("run", "candidates"): 1, ("run", "select_repeats"): 1,
     ("simulation", "control_period"): 1, ("fitness", "movement_warmup"): 0, ("fitness", "repeats"): 1,
 }
 _POSITIVE = {("simulation", "seconds"), ("optimizer", "radius_init"), ("optimizer", "max_speed"),
@@ -214,7 +221,9 @@ def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool
         raise UserError(f"[optimizer] momentum must be in [0, 1), got {optimizer.momentum!r}")
     if not optimizer.init_low < optimizer.init_high:
         raise UserError(f"[optimizer] init_low ({optimizer.init_low!r}) must be below init_high ({optimizer.init_high!r})")
-    if optimizer.symmetric and config.run.popsize % 2:
+    if optimizer.algorithm not in ALGORITHMS:
+        raise UserError(f"[optimizer] algorithm: unknown algorithm {optimizer.algorithm!r} (known: {', '.join(ALGORITHMS)})")
+    if optimizer.algorithm == "pgpe" and optimizer.symmetric and config.run.popsize % 2:
         raise UserError(f"[run] popsize must be even with symmetric sampling ([optimizer] symmetric = true), "
                         f"got {config.run.popsize}")
     if config.run.actors > config.run.popsize:

@@ -27,6 +27,50 @@ class Solution:
 
 
 @dataclass
+class PerturbedMeasure:
+    """Solutions measured on micro-perturbed episodes (README, "Why one episode is not a measurement").
+
+    fitness: (solutions,) the run's aggregate over its bodies of each body's mean fitness;
+    bodies: body name -> {"displacement_x": (median, p10, p90) per solution as lists,
+    "fitness": the same}; repeats and perturbation: the episodes per body and their σ.
+    """
+
+    fitness: np.ndarray
+    bodies: dict[str, dict[str, list[list[float]]]]
+    repeats: int
+    perturbation: float
+
+    def summary(self, index: int) -> dict:
+        """Solution ``index``'s numbers as plain JSON values."""
+        return {
+            "fitness": float(self.fitness[index]),
+            "repeats": self.repeats,
+            "perturbation": self.perturbation,
+            "bodies": {name: {term: {"median": values[0][index], "p10": values[1][index], "p90": values[2][index]}
+                              for term, values in terms.items()} for name, terms in self.bodies.items()},
+        }
+
+    def mean_median_displacement(self, index: int) -> float:
+        return float(np.mean([terms["displacement_x"][0][index] for terms in self.bodies.values()]))
+
+
+@dataclass
+class Selection:
+    """The end of a run: every candidate (the centre first, then the best samples) measured on
+    perturbed episodes, and the one with the best perturbed training fitness."""
+
+    generation: int
+    candidates: list[Solution]
+    labels: list[str]  # "centre" or "sample of generation g"
+    measure: PerturbedMeasure
+    best_sample: Solution
+
+    @property
+    def chosen(self) -> int:
+        return int(np.argmax(self.measure.fitness))
+
+
+@dataclass
 class GenerationStats:
     """What one generation produced; ``new_best`` is set when it improved the best ever."""
 
@@ -42,6 +86,8 @@ class GenerationStats:
     wall_seconds: float
     floor_episodes: int
     physics_steps: int
+    center: np.ndarray | None = None  # the search distribution's centre that sampled the generation
+    center_measure: PerturbedMeasure | None = None  # its perturbed measure, every [run] center_every generations
 
     @property
     def steps_per_second(self) -> float:
@@ -67,6 +113,9 @@ class Observer:
         pass
 
     def generation(self, stats: GenerationStats) -> None:
+        pass
+
+    def selected(self, selection: Selection) -> None:
         pass
 
     def finished(self, info: RunInfo, completed: bool) -> None:

@@ -4,7 +4,11 @@
 
     config.toml        the resolved config (every setting, all four sections)
     generations.csv    one row per finished generation
-    best.json          the best solution ever, as a params file with metadata
+    best.json          the model to use: at the end of the run, the candidate (the centre or
+                       one of the best samples) with the best perturbed training fitness;
+                       until then, the best sample so far. A params file with metadata
+    best_sample.json   the best sample ever (the highest fitness of any solution sampled)
+    center.json        the search distribution's centre after the last generation
     best_gen150.json   the best of generation [run] read_best_at (150), once reached
     checkpoint.pkl     the state to continue exactly (``decloco train --resume``)
 
@@ -26,6 +30,7 @@ from __future__ import annotations
 import csv
 import fcntl
 import io
+import json
 import os
 import pickle
 from collections.abc import Callable
@@ -36,16 +41,20 @@ from decloco.atomic import atomic_write_bytes, atomic_write_text
 from decloco.controllers import write_params
 from decloco.errors import UserError
 from decloco.evolution.config import Config, config_from_dict
-from decloco.evolution.records import LOGGED_TERMS, GenerationStats, Observer, RunInfo, Solution
+from decloco.evolution.records import LOGGED_TERMS, GenerationStats, Observer, PerturbedMeasure, RunInfo, Selection, Solution
 
 CONFIG_FILE = "config.toml"
 CSV_FILE = "generations.csv"
 BEST_FILE = "best.json"
+BEST_SAMPLE_FILE = "best_sample.json"
+CENTER_FILE = "center.json"
+SELECTED_KIND = "selected"
 CHECKPOINT_FILE = "checkpoint.pkl"
 LOCK_FILE = ".lock"
 CHECKPOINT_FORMAT = "decloco-checkpoint"
 CHECKPOINT_VERSION = 1
 SUMMARY_COLUMNS = ("generation", "best", "median", "mean", "worst", "best_ever", "stdev_norm")  # then per body
+CENTER_COLUMNS = ("center_fitness", "center_displacement_x")  # every [run] center_every generations, else empty
 
 
 def best_at_file(generation: int) -> str:
@@ -56,7 +65,7 @@ def csv_columns(body_names: list[str]) -> list[str]:
     columns = list(SUMMARY_COLUMNS)
     for name in body_names:
         columns += [f"{name}_{term}" for term in LOGGED_TERMS]
-    return columns + ["wall_seconds", "floor_episodes"]
+    return columns + [*CENTER_COLUMNS, "wall_seconds", "floor_episodes"]
 
 
 def csv_row(stats: GenerationStats, body_names: list[str]) -> list[str]:
@@ -65,6 +74,11 @@ def csv_row(stats: GenerationStats, body_names: list[str]) -> list[str]:
                                                        stats.best_ever, stats.stdev_norm)]
     for name in body_names:
         row += [repr(stats.best_solution.terms[name][term]) for term in LOGGED_TERMS]
+    measure = stats.center_measure
+    if measure is None:
+        row += [""] * len(CENTER_COLUMNS)
+    else:
+        row += [repr(float(measure.fitness[0])), repr(measure.mean_median_displacement(0))]
     return row + [f"{stats.wall_seconds:.3f}", str(stats.floor_episodes)]
 
 
@@ -100,6 +114,19 @@ class RunDirectory(Observer):
     def attach(self, state: Callable[[], dict]) -> None:
         """Checkpoint what ``state()`` returns (a Training's ``state``) after each generation."""
         self._state = state
+
+    def selected(self, selection: Selection) -> None:
+        """best.json becomes the chosen candidate, with every candidate's perturbed numbers."""
+        chosen = selection.chosen
+        candidate = selection.candidates[chosen]
+        measured = [{"candidate": label, **selection.measure.summary(index)}
+                    for index, label in enumerate(selection.labels)]
+        write_params(
+            self.path / BEST_FILE, self.config.controller(), candidate.params, kind=SELECTED_KIND,
+            generation=selection.generation, fitness=float(selection.measure.fitness[chosen]), seed=self.config.run.seed,
+            selected=selection.labels[chosen], perturbed=measured[chosen], candidates=measured,
+            config=self.config.as_dict(),
+        )
 
     def started(self, info: RunInfo) -> None:
         if self.checkpointed is None:  # a new run: the checkpoint of generation 0 makes it resumable at once
@@ -178,6 +205,9 @@ class RunDirectory(Observer):
             os.fsync(stream.fileno())
         if stats.new_best is not None:
             self.write_best(BEST_FILE, stats.new_best, kind="best ever")
+            self.write_best(BEST_SAMPLE_FILE, stats.new_best, kind="best ever")
+        if stats.center is not None:
+            self.write_center(stats.generation, stats.center, stats.center_measure)
         if stats.generation == self.config.run.read_best_at:
             self.best_at = stats.best_solution
             self._write_best_at()
@@ -189,15 +219,31 @@ class RunDirectory(Observer):
             terms=solution.terms, config=self.config.as_dict(),
         )
 
+    def write_center(self, generation: int, params, measure: PerturbedMeasure | None) -> None:
+        extra = {} if measure is None else {"perturbed": measure.summary(0)}
+        write_params(self.path / CENTER_FILE, self.config.controller(), params, kind="centre",
+                     generation=generation, seed=self.config.run.seed, **extra, config=self.config.as_dict())
+
+    def has_selection(self, generation: int) -> bool:
+        """Whether best.json is the selection made at the end of ``generation`` generations."""
+        try:
+            document = json.loads((self.path / BEST_FILE).read_text())
+        except (OSError, ValueError):
+            return False
+        return document.get("kind") == SELECTED_KIND and document.get("generation") == generation
+
     def rewind(self, best: Solution | None, generation: int) -> None:
         """Bring the files back to the checkpoint at ``generation``: the CSV cut to its rows (a
         crash may have left later rows, or half a row), best.json and best_genN.json as they were
         then, written with the current config."""
         self._rewrite_csv()
         if best is not None:
-            self.write_best(BEST_FILE, best, kind="best ever")
+            if not self.has_selection(generation):  # the selection made at that generation stays
+                self.write_best(BEST_FILE, best, kind="best ever")
+            self.write_best(BEST_SAMPLE_FILE, best, kind="best ever")
         else:
             (self.path / BEST_FILE).unlink(missing_ok=True)
+            (self.path / BEST_SAMPLE_FILE).unlink(missing_ok=True)
         if self.best_at is not None:
             self._write_best_at()
         else:
@@ -224,9 +270,16 @@ class RunDirectory(Observer):
     def _rewrite_csv(self) -> None:
         text = io.StringIO(newline="")
         writer = csv.writer(text)
-        writer.writerow(csv_columns(self.body_names))
-        writer.writerows(self.rows)
+        columns = csv_columns(self.body_names)
+        writer.writerow(columns)
+        writer.writerows(_padded(row, len(columns)) for row in self.rows)
         atomic_write_text(self.path / CSV_FILE, text.getvalue())
+
+
+def _padded(row: list[str], width: int) -> list[str]:
+    """A row of a run begun before the centre columns existed, with those cells empty."""
+    missing = width - len(row)
+    return row if missing <= 0 else row[:-2] + [""] * missing + row[-2:]
 
 
 def read_checkpoint(path: Path) -> Checkpoint:

@@ -108,6 +108,10 @@ def _drive(run: RunDirectory, training: Training, where: str, observers: tuple[O
     completed = False
     try:
         training.run(info.total, on_generation)
+        if not run.has_selection(training.generation):  # also when a stop came between the last generation and this
+            selection = training.select()
+            for observer in everyone:
+                observer.selected(selection)
         completed = True
     finally:
         for observer in everyone:

@@ -1,4 +1,4 @@
-"""A training run: PGPE with ClipUp stepping a LocomotionProblem, one generation at a time.
+"""A training run: a search algorithm (``searchers``) stepping a LocomotionProblem, one generation at a time.
 
 The search knows nothing of MuJoCo and the problem nothing of PGPE; before each generation a
 ``BodySchedule`` decides its ``GenerationPlan`` (the bodies every solution of it runs on) and
@@ -8,27 +8,36 @@ search distribution, the ClipUp velocity, the last population with its evaluatio
 next step follows its gradient), the step count, the random generators, the body schedule's
 generator and the best solution so far — is captured by ``Training.state`` and put back by
 ``Training.restore``: a resumed run samples the same solutions as one never stopped.
+
+Model selection is not a winner's curse: the best sample of a run is its luckiest draw, so
+every ``[run] center_every`` generations the centre is measured on micro-perturbed episodes,
+and at the end ``select`` measures the centre and the best samples seen the same way
+(``[run] select_repeats`` episodes per body, the same draws for all) and picks the best.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import random
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
-from evotorch import SolutionBatch
-from evotorch.algorithms import PGPE
+from evotorch.algorithms.searchalgorithm import SearchAlgorithm
 
 from decloco.evolution.config import Config
 from decloco.evolution.problem import EVAL_DATA_TERMS, GenerationPlan, LocomotionProblem
-from decloco.evolution.records import LOGGED_TERMS, GenerationStats, Solution
+from decloco.evolution.records import LOGGED_TERMS, GenerationStats, PerturbedMeasure, Selection, Solution
+from decloco.evolution.searchers import center, make_searcher, restore_searcher, searcher_state, stdev_norm
+from decloco.fitness import evaluate
+from decloco.simulation.perturbation import DEFAULT_SIGMA, episode_perturbations
 
 STATE_VERSION = 1
 BODY_DRAW_STREAM = 0x626F6479  # the body schedule's own stream of the run's seed ("body")
+SELECTION_STREAM = 0x73656C65  # the draws of centre checks and of the final selection ("sele")
 
 # EvoTorch logs every constructor decision at INFO; a training run has its own progress display.
 logging.getLogger("evotorch").setLevel(logging.WARNING)
@@ -65,15 +74,16 @@ class BodySchedule:
 
 @dataclass
 class Training:
-    """A PGPE search on a LocomotionProblem, ``generation`` steps done, ``best`` the best so far."""
+    """A search (PGPE, SNES or CMA-ES) on a LocomotionProblem, ``generation`` steps done, ``best`` the best so far."""
 
     config: Config
     problem: LocomotionProblem
-    searcher: PGPE
+    searcher: SearchAlgorithm
     schedule: BodySchedule
     generation: int = 0
     best: Solution | None = None
     plan: GenerationPlan | None = None  # of the last generation evaluated
+    top_samples: list[Solution] = field(default_factory=list)  # the best generation-bests, best first
 
     @classmethod
     def start(cls, config: Config, *, threads: int | None = None, actors: int | None = None) -> "Training":
@@ -94,18 +104,7 @@ class Training:
             seed=seed, threads=run.threads if threads is None else threads,
             num_actors=run.actors if actors is None else actors,
         )
-        optimizer = config.optimizer
-        searcher = PGPE(
-            problem,
-            popsize=run.popsize,
-            radius_init=optimizer.radius_init,
-            center_learning_rate=optimizer.center_learning_rate,
-            stdev_learning_rate=optimizer.stdev_learning_rate,
-            optimizer="clipup",
-            optimizer_config={"max_speed": optimizer.max_speed, "momentum": optimizer.momentum},
-            ranking_method=optimizer.ranking,
-            symmetric=optimizer.symmetric,
-        )
+        searcher = make_searcher(problem, config)
         if problem.num_actors >= 2:
             # Creating the actors draws their seeds from the problem's generator; put it back so
             # that a run samples the same solutions with or without actors, and when resumed.
@@ -134,7 +133,11 @@ class Training:
         self.problem.set_plan(self.plan)
         self.searcher.step()
         self.generation += 1
-        return self._stats(time.perf_counter() - started)
+        stats = self._stats(time.perf_counter() - started)
+        every = self.config.run.center_every
+        if every and self.generation % every == 0:
+            stats.center_measure = self.measure(stats.center[None])
+        return stats
 
     def run(self, generations: int, on_generation: Callable[[GenerationStats], None]) -> None:
         """Step until ``generations`` are done, calling ``on_generation`` after each."""
@@ -151,6 +154,7 @@ class Training:
         new_best = None
         if self.best is None or best.fitness > self.best.fitness:
             self.best = new_best = best
+        self._keep_top(best)
         diverged = data.reshape(len(fitness), len(self.plan.bodies), len(EVAL_DATA_TERMS))[
             :, :, EVAL_DATA_TERMS.index("diverged")]
         return GenerationStats(
@@ -160,13 +164,45 @@ class Training:
             mean=float(np.mean(fitness)),
             worst=float(np.min(fitness)),
             best_ever=self.best.fitness,
-            stdev_norm=float(torch.linalg.vector_norm(self.searcher.status["stdev"])),
+            stdev_norm=stdev_norm(self.searcher),
             best_solution=best,
             new_best=new_best,
             wall_seconds=seconds,
             floor_episodes=int(diverged.sum()),
             physics_steps=len(fitness) * len(self.plan.bodies) * self.config.fitness.repeats * self.config.simulation.steps,
+            center=center(self.searcher),
         )
+
+    def _keep_top(self, sample: Solution) -> None:
+        """Keep the [run] candidates − 1 best generation-bests (earlier first among equals)."""
+        kept = [*self.top_samples, sample]
+        kept.sort(key=lambda solution: -solution.fitness)  # stable: the earlier of equal fitness first
+        self.top_samples = kept[: max(0, self.config.run.candidates - 1)]
+
+    def measure(self, params: np.ndarray) -> PerturbedMeasure:
+        """``params`` (n x num_params) on every training body, [run] select_repeats micro-perturbed
+        episodes each, the same draws for every call of the run (a fixed key of its seed)."""
+        sigma = self.config.simulation.perturbation or DEFAULT_SIGMA
+        repeats = self.config.run.select_repeats
+        engine = self.problem.engine()
+        key = (self.config.run.seed, SELECTION_STREAM)
+        noise = [episode_perturbations(robot.body.name, robot.num_hinges, self.config.simulation.num_controls, sigma,
+                                       key, repeats, len(params)) for robot in engine.robots]
+        evaluation = evaluate(engine, self.problem.controller, params, self.config.fitness, repeats=repeats,
+                              target_noise=noise)
+        bodies = {
+            name: {term: [np.quantile(episodes[term], q, axis=1).tolist() for q in (0.5, 0.1, 0.9)]
+                   for term in ("displacement_x", "fitness")}
+            for name, episodes in evaluation.per_episode.items()
+        }
+        return PerturbedMeasure(fitness=evaluation.fitness, bodies=bodies, repeats=repeats, perturbation=sigma)
+
+    def select(self) -> Selection:
+        """Measure the centre and the best samples seen; the best perturbed training fitness wins."""
+        candidates = [Solution(self.generation, math.nan, center(self.searcher), {}), *self.top_samples]
+        labels = ["centre"] + [f"sample of generation {solution.generation}" for solution in self.top_samples]
+        measure = self.measure(np.stack([candidate.params for candidate in candidates]))
+        return Selection(self.generation, candidates, labels, measure, self.best)
 
     def _terms(self, row: np.ndarray) -> dict[str, dict[str, float]]:
         per_body = row.reshape(len(self.plan.bodies), len(EVAL_DATA_TERMS))
@@ -177,21 +213,15 @@ class Training:
 
     def state(self) -> dict:
         """Everything needed to continue exactly (tensors cloned: pickle it right away or keep it)."""
-        searcher = self.searcher
-        population = searcher.population
         return {
             "version": STATE_VERSION,
             "generation": self.generation,
             "best": self.best,
-            "distribution": searcher._distribution,
-            "optimizer": searcher._optimizer,
-            "first_iter": searcher._first_iter,
-            "steps_count": searcher._steps_count,
-            "population_values": None if population is None else population.access_values(keep_evals=True).clone(),
-            "population_evals": None if population is None else population.access_evals().clone(),
+            **searcher_state(self.searcher),
             "problem_generator": self.problem.generator.get_state(),
             "body_schedule": self.schedule.state(),
             "plan": self.plan,
+            "top_samples": self.top_samples,
             "torch_rng": torch.get_rng_state(),
             "numpy_rng": np.random.get_state(),
             "python_rng": random.getstate(),
@@ -201,21 +231,12 @@ class Training:
         """Put back a ``state()`` taken from a run with the same config."""
         if state.get("version") != STATE_VERSION:
             raise ValueError(f"checkpoint state version {state.get('version')!r}, expected {STATE_VERSION}")
-        searcher = self.searcher
-        searcher._distribution = state["distribution"]
-        searcher._optimizer = state["optimizer"]
-        searcher._first_iter = state["first_iter"]
-        searcher._steps_count = state["steps_count"]
-        values, evals = state["population_values"], state["population_evals"]
-        if values is not None:
-            population = SolutionBatch(self.problem, popsize=len(values), device="cpu", empty=True)
-            population.set_values(values)
-            population.set_evals(evals)
-            searcher._population = population
+        restore_searcher(self.searcher, self.problem, state)
         self.problem.generator.set_state(state["problem_generator"])
         if "body_schedule" in state:  # checkpoints from before body schedules drew nothing
             self.schedule.restore(state["body_schedule"])
             self.plan = state["plan"]
+            self.top_samples = state["top_samples"]
         torch.set_rng_state(state["torch_rng"])
         np.random.set_state(state["numpy_rng"])
         random.setstate(state["python_rng"])
