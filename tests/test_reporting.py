@@ -173,7 +173,7 @@ def test_a_params_file_whose_controller_differs_from_its_run_is_refused(tmp_path
     ({"seconds": -1}, "[simulation] seconds must be positive"),
     ({"control_period": 1.5}, "[simulation] control_period must be a whole number"),
     ({"torque_limited": "yes"}, "[simulation] torque_limited must be true or false"),
-    ({"timestep": 0.002}, "unknown setting [simulation] timestep"),
+    ({"gravity": 9.81}, "unknown setting [simulation] gravity"),
 ])
 def test_bad_simulation_settings_in_best_json_are_refused(tmp_path, simulation, expected):
     config = {"run": {"controller": "decloco"}, "simulation": simulation}

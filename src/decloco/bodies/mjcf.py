@@ -53,9 +53,19 @@ class RobotModel:
         return state
 
 
-def build_spec(body: Body, *, torque_limited: bool = True) -> mujoco.MjSpec:
-    """The MjSpec of ``body`` on a flat floor, resting with its lowest point on the ground."""
+INTEGRATORS = {"rk4": mujoco.mjtIntegrator.mjINT_RK4, "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+               "euler": mujoco.mjtIntegrator.mjINT_EULER}
+
+
+def build_spec(body: Body, *, torque_limited: bool = True, integrator: str = "rk4",
+               timestep: float = TIMESTEP) -> mujoco.MjSpec:
+    """The MjSpec of ``body`` on a flat floor, resting with its lowest point on the ground.
+
+    integrator, timestep: RK4 at 1 ms is the paper's (Revolve2's); another choice is other
+    physics, not a faster version of the same (README, "The MuJoCo model")."""
     spec = _unplaced_spec(body, torque_limited=torque_limited)
+    spec.option.integrator = INTEGRATORS[integrator]
+    spec.option.timestep = timestep
     probe = spec.compile()
     data = mujoco.MjData(probe)
     mujoco.mj_forward(probe, data)
@@ -63,9 +73,10 @@ def build_spec(body: Body, *, torque_limited: bool = True) -> mujoco.MjSpec:
     return spec
 
 
-def build_model(body: Body, *, torque_limited: bool = True) -> RobotModel:
+def build_model(body: Body, *, torque_limited: bool = True, integrator: str = "rk4",
+                timestep: float = TIMESTEP) -> RobotModel:
     """Compile ``body`` (see ``build_spec``)."""
-    spec = build_spec(body, torque_limited=torque_limited)
+    spec = build_spec(body, torque_limited=torque_limited, integrator=integrator, timestep=timestep)
     return RobotModel(body=body, model=spec.compile(), torque_limited=torque_limited)
 
 

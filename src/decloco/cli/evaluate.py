@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -81,8 +82,7 @@ def evaluate(source, random_count, controller, bodies, repeats, perturb, determi
     if seconds is not None:
         if not (seconds > 0 and math.isfinite(seconds)):
             raise UserError(f"--seconds must be a positive number, got {seconds}")
-        simulation = SimulationConfig(seconds=seconds, control_period=simulation.control_period,
-                                      torque_limited=simulation.torque_limited)
+        simulation = dataclasses.replace(simulation, seconds=seconds)
     if threads is not None and threads < 1:
         raise UserError(f"--threads must be at least 1, got {threads}")
     report = evaluate_solutions(

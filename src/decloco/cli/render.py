@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from pathlib import Path
@@ -11,7 +12,6 @@ import click
 from decloco.bodies import resolve_body
 from decloco.errors import UserError
 from decloco.reporting.runs import load_solution
-from decloco.simulation import SimulationConfig
 
 
 def register(cli: click.Group) -> None:
@@ -37,8 +37,7 @@ def render(source, body, output, seconds, size, fps, threads) -> None:
     if seconds is not None:
         if not (seconds > 0 and math.isfinite(seconds)):
             raise UserError(f"--seconds must be a positive number, got {seconds}")
-        simulation = SimulationConfig(seconds=seconds, control_period=simulation.control_period,
-                                      torque_limited=simulation.torque_limited)
+        simulation = dataclasses.replace(simulation, seconds=seconds)
     if threads < 1:
         raise UserError(f"--threads must be at least 1, got {threads}")
     written = render_video(solution.controller, solution.params, robot_body, output, simulation=simulation,

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from decloco.bodies import Body, resolve_body, standard_names
+from decloco.bodies.mjcf import INTEGRATORS
 from decloco.controllers import CONTROLLER_NAMES, Controller, controller_kind, make_controller
 from decloco.errors import UserError
 from decloco.fitness import FitnessConfig
@@ -113,10 +114,11 @@ _COUNTS = {
     ("run", "candidates"): 1, ("run", "select_repeats"): 1,
     ("simulation", "control_period"): 1, ("fitness", "movement_warmup"): 0, ("fitness", "repeats"): 1,
 }
-_POSITIVE = {("simulation", "seconds"), ("optimizer", "radius_init"), ("optimizer", "max_speed"),
+_POSITIVE = {("simulation", "seconds"), ("simulation", "timestep"), ("optimizer", "radius_init"), ("optimizer", "max_speed"),
              ("optimizer", "center_learning_rate")}
 _NON_NEGATIVE = {("optimizer", "stdev_learning_rate"), ("simulation", "perturbation")}
 _MAX_SEED = 2**63 - 1
+MAX_TIMESTEP = 0.01  # s: a bound against slips (17 steps of it are already a 170-ms control period)
 
 
 def preset_text(name: str) -> str:
@@ -229,6 +231,11 @@ def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool
     if config.run.actors > config.run.popsize:
         raise UserError(f"[run] actors ({config.run.actors}) must not exceed popsize ({config.run.popsize}): "
                         "each actor evaluates a slice of the population")
+    if config.simulation.integrator not in INTEGRATORS:
+        raise UserError(f"[simulation] integrator: unknown integrator {config.simulation.integrator!r} "
+                        f"(known: {', '.join(INTEGRATORS)})")
+    if config.simulation.timestep > MAX_TIMESTEP:
+        raise UserError(f"[simulation] timestep must be at most {MAX_TIMESTEP} s, got {config.simulation.timestep!r}")
     if config.simulation.steps < 1:
         raise UserError(f"[simulation] seconds is shorter than one physics step, got {config.simulation.seconds!r}")
     if config.fitness.repeats > 1 and config.simulation.perturbation == 0:

@@ -116,7 +116,7 @@ class LocomotionProblem(Problem):
     def engine(self) -> EpisodeEngine:
         """This process's engine for the whole pool, built on first use and kept."""
         if self._engine is None:
-            robots = [build_model(body, torque_limited=self.simulation.torque_limited) for body in self.bodies]
+            robots = [build_model(body, **self.simulation.model_options()) for body in self.bodies]
             self._engine = make_engine(robots, self.simulation, self.engine_threads, backend=self.backend)
         return self._engine
 

@@ -21,7 +21,6 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from decloco.bodies import TEST_BODIES, TRAIN_BODIES, Body, build_model, resolve_body, role, standard_names
-from decloco.bodies.mjcf import TIMESTEP
 from decloco.controllers import Controller
 from decloco.errors import UserError
 from decloco.fitness import FITNESS_TERMS, FitnessConfig, evaluate
@@ -189,7 +188,7 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
     if not bodies:
         raise UserError("no bodies to evaluate")
     solutions = len(params)
-    robots = [build_model(body, torque_limited=simulation.torque_limited) for body in bodies]
+    robots = [build_model(body, **simulation.model_options()) for body in bodies]
     options = {}
     if noise is not None:
         inputs = [_noise_inputs(robot, simulation, repeats, solutions, noise, seed) for robot in robots]
@@ -201,7 +200,7 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
     with make_engine(robots, simulation, threads) as engine:
         evaluation = evaluate(engine, controller, params, fitness, repeats=repeats, **options)
 
-    seconds = simulation.steps * TIMESTEP
+    seconds = simulation.steps * simulation.timestep
     reports: dict[str, BodyReport] = {}
     for robot in robots:
         name = robot.body.name

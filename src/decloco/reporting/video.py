@@ -147,7 +147,7 @@ def render_video(controller: Controller, params: np.ndarray, body: Body, output:
         raise UserError(f"--size {width}x{height}: MP4 (H.264) needs an even width and height")
     if not (fps > 0 and np.isfinite(fps)):
         raise UserError(f"--fps must be a positive number, got {fps}")
-    robot = build_model(body, torque_limited=simulation.torque_limited)
+    robot = build_model(body, **simulation.model_options())
     episode = record_episode(controller, params, robot, simulation, threads=threads)
     count = frame_count(simulation.seconds, fps)
     times = np.arange(count) / fps

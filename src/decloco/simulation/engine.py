@@ -38,18 +38,26 @@ CHUNK_SIZE = 1  # episodes per rollout work item: with a few dozen episodes, the
 @dataclass(frozen=True)
 class SimulationConfig:
     """Episode length and control period (README, "The MuJoCo model"), the servo torque limit
-    switch, and the σ (rad) of training's micro-perturbed episodes (0: the paper's deterministic
-    episodes; ``simulation.perturbation``; the engine itself takes the draws as target noise)."""
+    switch, the σ (rad) of training's micro-perturbed episodes (0: the paper's deterministic
+    episodes; ``simulation.perturbation``; the engine itself takes the draws as target noise),
+    and the physics: integrator and timestep (RK4 at 1 ms, the paper's). control_period counts
+    physics steps."""
 
     seconds: float = 6.0
     control_period: int = 17
     torque_limited: bool = True
     perturbation: float = 0.0
+    integrator: str = "rk4"
+    timestep: float = TIMESTEP
 
     @property
     def steps(self) -> int:
         """Physics steps in an episode."""
-        return round(self.seconds / TIMESTEP)
+        return round(self.seconds / self.timestep)
+
+    def model_options(self) -> dict:
+        """What ``build_model`` needs to compile a body for these episodes."""
+        return {"torque_limited": self.torque_limited, "integrator": self.integrator, "timestep": self.timestep}
 
     @property
     def num_controls(self) -> int:
@@ -121,6 +129,10 @@ class Engine:
         self.threads = default_threads() if threads is None else int(threads)
         if self.threads < 1:
             raise ValueError(f"threads must be at least 1, got {threads}")
+        for robot in self.robots:
+            if robot.model.opt.timestep != config.timestep:
+                raise ValueError(f"{robot.body.name} was compiled with timestep {robot.model.opt.timestep}, "
+                                 f"the episodes need {config.timestep}")
         # nthread=0 runs on the calling thread: no pool to hand work to for a single thread.
         self._pool = rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
         self._datas = [[mujoco.MjData(r.model) for _ in range(self.threads)] for r in self.robots]
@@ -242,11 +254,12 @@ class Engine:
             done += nstep
             previous_qvel = state_out[:, -2, qvel] if nstep > 1 else state[:, qvel]
             np.subtract(state_out[:, -1, qvel], previous_qvel, out=warmstart)
-            warmstart /= TIMESTEP
+            warmstart /= model.opt.timestep
             np.copyto(state, state_out[:, -1])
             sensors = sensor_out[:, -1]
             # MuJoCo resets an episode whose acceleration blew up (its clock restarts at 0).
-            broken = ~np.isfinite(state).all(axis=1) | (np.abs(state[:, 0] - done * TIMESTEP) > TIMESTEP / 2)
+            dt = model.opt.timestep
+            broken = ~np.isfinite(state).all(axis=1) | (np.abs(state[:, 0] - done * dt) > dt / 2)
             if broken.any():
                 diverged |= broken
                 state[broken] = rest_state
