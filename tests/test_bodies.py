@@ -247,3 +247,42 @@ def test_counts_in_a_body_file_must_match_its_tree(tmp_path):
     path.write_text(json.dumps({"hinges": 3, **_core({"front": {"type": "hinge"}})}))
     with pytest.raises(Exception, match="hinges: the file says 3 but the tree has 1"):
         load_body_file(path)
+
+
+def test_body_sets_expand_in_order_and_refuse_what_names_nothing(tmp_path):
+    from decloco.bodies import BodyError, body_set, generate_bodies, standard_names
+
+    names = lambda selection, training=("babya", "spider"): [b.name for b in body_set(selection, training)]
+    assert names("standard") == list(standard_names())
+    assert len(names("others")) == 16 and not set(names("others")) & {"babya", "insect", "spider", "ant", "babyb", "gecko"}
+    assert names("train,test") == ["babya", "spider", "babyb", "gecko"]
+    assert names("standard,-gecko,-babyb") == [n for n in standard_names() if n not in ("gecko", "babyb")]
+    assert names("generated:3:7") == [b.name for b in generate_bodies(3, 7)]
+    folder = tmp_path / "bodies"
+    folder.mkdir()
+    (folder / "b.json").write_text('{"tree": {"type": "core", "children": {"front": {"type": "hinge"}}}}')
+    (folder / "a.json").write_text('{"tree": {"type": "core", "children": {"back": {"type": "hinge"}}}}')
+    (folder / "notes.txt").write_text("not a body")
+    assert names(str(folder)) == ["a", "b"]
+    for bad, message in (("generated:3", "generated:N:S"), ("spider,-gecko", "cannot leave out 'gecko'"),
+                         ("gecko,-gecko", "nothing is left"), ("nosuch", "unknown body"), ("spider,,gecko", "empty name"),
+                         (str(tmp_path), "no .json or .toml")):
+        with pytest.raises(BodyError, match=message):
+            body_set(bad)
+
+
+def test_a_run_trains_on_a_generated_set_and_evaluates_it_as_its_training_bodies(run_cli, tmp_path):
+    import json as json_module
+
+    from decloco.bodies import generate_bodies
+
+    out = tmp_path / "run"
+    code, _, err = run_cli("train", "--preset", "smoke", "--bodies", "generated:2:5", "--generations", "1",
+                           "--threads", "2", "--out", str(out))
+    assert code == 0, err
+    assert 'bodies = ["generated:2:5"]' in (out / "config.toml").read_text()  # recorded as given: reproducible
+    code, stdout, err = run_cli("evaluate", str(out), "--bodies", "train,gecko", "--deterministic", "--seconds", "0.2",
+                                "--json")
+    assert code == 0, err
+    groups = json_module.loads(stdout)["groups"]
+    assert groups["train"] == [b.name for b in generate_bodies(2, 5)] and groups["test"] == ["gecko"]

@@ -27,7 +27,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from decloco.bodies import Body, resolve_body, standard_names
+from decloco.bodies import Body, body_set, standard_names
+from decloco.bodies.sets import KEYWORDS as SET_KEYWORDS
 from decloco.bodies.mjcf import INTEGRATORS
 from decloco.controllers import CONTROLLER_NAMES, Controller, controller_kind, make_controller
 from decloco.errors import UserError
@@ -98,8 +99,9 @@ class Config:
                                sinusoids=run.sinusoids, hidden=run.hidden)
 
     def bodies(self) -> list[Body]:
-        """The training bodies (standard names or body files), resolved."""
-        return [resolve_body(name) for name in self.run.bodies]
+        """The training bodies: ``[run] bodies`` as a body set (names, files, folders,
+        generated:N:S, standard, others, -NAME; ``decloco.bodies.sets``), resolved."""
+        return body_set(",".join(self.run.bodies))
 
     def to_toml(self) -> str:
         return dumps_toml(self.as_dict())
@@ -283,21 +285,21 @@ def _checked_value(section: str, key: str, value: Any, kind: type) -> Any:
 
 
 def _checked_bodies(names: tuple[str, ...]) -> tuple[str, ...]:
-    if not names:
+    """The entries of ``[run] bodies``, each a body-set token, checked by resolving them all;
+    files and folders are recorded by absolute path, so a resumed run finds them from anywhere."""
+    if not names or not any(name.strip() for name in names):
         raise UserError("[run] bodies must name at least one body")
-    resolved = []
-    seen: dict[str, str] = {}
-    for name in names:
-        try:
-            body = resolve_body(name)
-        except UserError as error:
-            raise UserError(f"[run] bodies: {error}") from None
-        if body.name in seen:
-            raise UserError(f"[run] bodies: {name!r} and {seen[body.name]!r} are both called {body.name!r}")
-        seen[body.name] = name
-        # A body file is recorded by absolute path, so a resumed run finds it from anywhere.
-        resolved.append(name if name in standard_names() else str(Path(name).resolve()))
-    return tuple(resolved)
+    recorded = tuple(name if _is_set_token(name) else str(Path(name).resolve()) for name in names)
+    try:
+        body_set(",".join(recorded))
+    except UserError as error:
+        raise UserError(f"[run] bodies: {error}") from None
+    return recorded
+
+
+def _is_set_token(name: str) -> bool:
+    return (name in standard_names() or name in SET_KEYWORDS or name.startswith("-")
+            or name.startswith("generated:"))
 
 
 def dumps_toml(data: dict[str, dict[str, Any]]) -> str:

@@ -20,7 +20,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from decloco.bodies import TEST_BODIES, TRAIN_BODIES, Body, build_model, resolve_body, role, standard_names
+from decloco.bodies import TRAIN_BODIES, Body, body_set, build_model, role
+from decloco.bodies.sets import body_names
 from decloco.controllers import Controller
 from decloco.errors import UserError
 from decloco.fitness import FITNESS_TERMS, FitnessConfig, evaluate
@@ -36,34 +37,9 @@ DISTRIBUTION_TERMS = ("displacement_x", "fitness")  # reported as median, p10, p
 
 
 def select_bodies(selection: str, training: Sequence[str] = TRAIN_BODIES) -> list[Body]:
-    """Bodies named by ``--bodies``: comma-separated ``train``, ``test``, ``all`` or body names/files.
-
-    ``train`` is the run's training set, ``test`` the paper's test set, ``all`` both plus every
-    standard body. Duplicates are dropped, the first mention keeps its place.
-    """
-    names: list[str] = []
-    tokens = [token.strip() for token in str(selection).split(",")]
-    if not any(tokens):
-        raise UserError("--bodies: give train, test, all or body names, separated by commas")
-    for token in tokens:
-        if not token:
-            raise UserError(f"--bodies {selection!r}: an empty name between commas")
-        if token == "train":
-            names.extend(training)
-        elif token == "test":
-            names.extend(TEST_BODIES)
-        elif token == "all":
-            names.extend([*training, *TEST_BODIES, *standard_names()])
-        else:
-            names.append(token)
-    bodies: list[Body] = []
-    seen: set[str] = set()
-    for name in names:
-        body = resolve_body(name)
-        if body.name not in seen:
-            seen.add(body.name)
-            bodies.append(body)
-    return bodies
+    """Bodies named by ``--bodies``: a body set (``decloco.bodies.sets``: standard, train, test,
+    others, all, generated:N:S, a folder, names or files, -NAME), ``train`` being the run's."""
+    return body_set(selection, training)
 
 
 @dataclass
@@ -201,6 +177,7 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
         evaluation = evaluate(engine, controller, params, fitness, repeats=repeats, **options)
 
     seconds = simulation.steps * simulation.timestep
+    training = body_names(training)
     reports: dict[str, BodyReport] = {}
     for robot in robots:
         name = robot.body.name

@@ -1,0 +1,99 @@
+"""Body sets: what users type wherever bodies are named (``--bodies``, ``[run] bodies``).
+
+A set is comma-separated tokens, expanded in order:
+
+- ``standard``: the 22 standard bodies; ``train``: the run's training bodies (the paper's
+  babya, insect, spider, ant where there is no run); ``test``: babyb, gecko; ``others``: the
+  16 standard bodies in neither of the paper's sets; ``all``: train, test, then every standard body;
+- ``generated:N:S``: exactly the N bodies ``decloco bodies generate --count N --seed S`` writes;
+- a folder: every ``.json``/``.toml`` body file in it, by file name;
+- a standard body's name or a body file;
+- ``-NAME``: leave out the body called NAME (of what came before it).
+
+A body named twice is kept once, at its first mention; two different bodies with one name
+are refused, as is any token that names nothing.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from pathlib import Path
+
+from decloco.bodies.files import resolve_body
+from decloco.bodies.generator import MAX_COUNT, generate_bodies
+from decloco.bodies.standard import TEST_BODIES, TRAIN_BODIES, standard_body, standard_names
+from decloco.bodies.tree import Body, BodyError
+
+GENERATED = re.compile(r"generated:(\d+):(\d+)")
+KEYWORDS = ("standard", "train", "test", "others", "all")
+
+
+def others() -> tuple[str, ...]:
+    """The standard bodies in neither of the paper's sets."""
+    return tuple(name for name in standard_names() if name not in TRAIN_BODIES + TEST_BODIES)
+
+
+def body_set(selection: str, training: Sequence[str] = TRAIN_BODIES) -> list[Body]:
+    """The bodies ``selection`` names (see the module docstring); BodyError, one line, if any token is bad."""
+    tokens = [token.strip() for token in str(selection).split(",")]
+    if not any(tokens):
+        raise BodyError("no bodies named: give standard, train, test, others, all, generated:N:S, "
+                        "a folder, or body names, separated by commas")
+    chosen: dict[str, tuple[str, Body]] = {}  # name -> (the token that named it, the body)
+    for token in tokens:
+        if not token:
+            raise BodyError(f"bodies {selection!r}: an empty name between commas")
+        if token.startswith("-"):
+            name = token[1:].strip()
+            if name not in chosen:
+                raise BodyError(f"bodies {selection!r}: cannot leave out {name!r}, it is not among the bodies before it")
+            del chosen[name]
+            continue
+        for body in _expand(token, training):
+            if body.name not in chosen:
+                chosen[body.name] = (token, body)
+            elif chosen[body.name][1] != body:
+                raise BodyError(f"bodies {selection!r}: {token!r} and {chosen[body.name][0]!r} are different "
+                                f"bodies both called {body.name!r}")
+    if not chosen:
+        raise BodyError(f"bodies {selection!r}: nothing is left")
+    return [body for _, body in chosen.values()]
+
+
+def body_names(selection: Sequence[str]) -> tuple[str, ...]:
+    """The names of the bodies a run's ``[run] bodies`` entries stand for (standard names as they are)."""
+    if all(name in standard_names() for name in selection):
+        return tuple(selection)
+    return tuple(body.name for body in body_set(",".join(selection)))
+
+
+def _training(training: Sequence[str]) -> list[Body]:
+    """A run's training bodies from its ``[run] bodies`` entries (themselves set tokens)."""
+    return body_set(",".join(training)) if training else []
+
+
+def _expand(token: str, training: Sequence[str]) -> list[Body]:
+    if token == "standard":
+        return [standard_body(name) for name in standard_names()]
+    if token == "train":
+        return _training(training)
+    if token == "test":
+        return [standard_body(name) for name in TEST_BODIES]
+    if token == "others":
+        return [standard_body(name) for name in others()]
+    if token == "all":
+        return [*_training(training), *(standard_body(name) for name in TEST_BODIES),
+                *(standard_body(name) for name in standard_names())]
+    if token.startswith("generated:"):
+        match = GENERATED.fullmatch(token)
+        if match is None:
+            raise BodyError(f"{token!r}: a generated set is generated:N:S, N bodies (1..{MAX_COUNT}) of seed S")
+        return generate_bodies(int(match[1]), int(match[2]))
+    path = Path(token)
+    if path.is_dir():
+        files = sorted(p for p in path.iterdir() if p.suffix.lower() in (".json", ".toml") and p.is_file())
+        if not files:
+            raise BodyError(f"{token}: a folder with no .json or .toml body files in it")
+        return [resolve_body(str(p)) for p in files]
+    return [resolve_body(token)]
