@@ -187,3 +187,15 @@ def test_with_noise_the_fitness_is_the_minimum_of_the_per_body_means(solution):
     controller, params = solution
     report = evaluate_solutions(controller, params, _bodies(), simulation=SHORT, repeats=2, noise=0.1, threads=2)
     assert report.fitness[0] == min(body.mean("fitness")[0] for body in report.bodies.values())
+
+
+def test_the_transfer_summary_counts_bodies_whose_median_walks(solution):
+    controller, params = solution
+    bodies = [resolve_body(name) for name in ("babya", "gecko", "salamander", "snake")]
+    report = evaluate_solutions(controller, params, bodies, simulation=SHORT, repeats=3, perturb=1e-4, threads=2)
+    summary = report.transfer()
+    assert set(summary) == {"train", "test", "other"} and summary["other"]["bodies"] == 2
+    medians = np.array([report.bodies[name].median("displacement_x")[0] for name in ("salamander", "snake")])
+    assert summary["other"]["median_displacement_x"] == [float(np.median(medians))]
+    assert summary["other"]["share_at_least_0.15_m"] == [float(np.mean(medians >= 0.15))]
+    assert report.to_json()["transfer"] == summary

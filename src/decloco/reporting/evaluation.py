@@ -33,7 +33,8 @@ GROUPS = ("train", "test", "other")
 GROUP_TITLES = {"train": "training", "test": "test", "other": "other"}
 REPORTED_TERMS = (*FITNESS_TERMS, "displacement_x")  # per body, with their spread over repeats
 EXTRA_TERMS = ("speed", "displacement_xy")
-DISTRIBUTION_TERMS = ("displacement_x", "fitness")  # reported as median, p10, p90 and every episode
+DISTRIBUTION_TERMS = ("displacement_x", "fitness")
+TRANSFER_THRESHOLDS_M = (0.15, 0.25)  # a body "walks" when its median dx reaches this  # reported as median, p10, p90 and every episode
 
 
 def select_bodies(selection: str, training: Sequence[str] = TRAIN_BODIES) -> list[Body]:
@@ -103,6 +104,24 @@ class Report:
         """The same report restricted to the bodies ``names`` (its statistics do not change)."""
         return replace(self, bodies={name: self.bodies[name] for name in names})
 
+    def transfer(self) -> dict[str, dict]:
+        """Per group (train, test, other): over its bodies, the median of each body's median dx,
+        and the share of bodies whose median dx reaches each of ``TRANSFER_THRESHOLDS_M``; one
+        number per solution, lists."""
+        summary = {}
+        for group in GROUPS:
+            members = self.group(group)
+            if not members:
+                continue
+            medians = np.stack([body.median("displacement_x") for body in members])  # bodies x solutions
+            summary[group] = {
+                "bodies": len(members),
+                "median_displacement_x": np.median(medians, axis=0).tolist(),
+                **{f"share_at_least_{threshold:g}_m": (medians >= threshold).mean(axis=0).tolist()
+                   for threshold in TRANSFER_THRESHOLDS_M},
+            }
+        return summary
+
     def to_json(self) -> dict:
         """The ``evaluate --json`` document (README, "Evaluation"), NaN as null; extra keys beside the fixed ones."""
         bodies = {}
@@ -130,6 +149,7 @@ class Report:
             "groups": {group: [b.name for b in self.group(group)] for group in GROUPS},
             "effect_size": {term: comparison.as_dict() for term, comparison in self.effect_sizes.items()},
             "generalisation_ratio": self.generalisation,
+            "transfer": self.transfer(),
         }
         return _finite_or_none(document)
 
