@@ -10,7 +10,7 @@ from rich.markup import escape
 from rich.table import Table
 from rich.tree import Tree
 
-from decloco.atomic import atomic_write_text
+from decloco.atomic import atomic_write_text, output_target
 from decloco.bodies import build_model, export_xml, resolve_body, role, standard_body, standard_names
 from decloco.bodies.tree import Module
 
@@ -72,5 +72,6 @@ def show(body: str) -> None:
 def export(body: str, output: Path, no_torque_limit: bool) -> None:
     """Write BODY as MJCF that plain MuJoCo loads."""
     resolved = resolve_body(body)
+    output_target(output)  # refused before the model is built, not after
     atomic_write_text(output, export_xml(resolved, torque_limited=not no_torque_limit))
     click.echo(f"wrote {output} ({resolved.name}: {resolved.num_hinges} hinges, {resolved.num_bricks} bricks)")

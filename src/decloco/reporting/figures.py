@@ -15,6 +15,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
+from decloco.atomic import atomic_output
 from decloco.reporting.evaluation import GROUP_TITLES, GROUPS, Report
 from decloco.reporting.runs import running_best, running_worst
 
@@ -114,12 +115,12 @@ def displacement_figure(report: Report, title: str) -> Figure:
 
 def save_figure(figure: Figure, stem: str | Path, *, formats: Sequence[str] = ("png", "pdf"),
                 dpi: int = 150) -> list[Path]:
-    """Write ``stem``.png and ``stem``.pdf (or the given ``formats``); returns the paths."""
+    """Write ``stem``.png and ``stem``.pdf (or the given ``formats``), each atomically; returns the paths."""
     stem = Path(stem)
-    stem.parent.mkdir(parents=True, exist_ok=True)
     paths = [stem.with_suffix(f".{suffix}") for suffix in formats]
     for path in paths:
-        figure.savefig(path, dpi=dpi)
+        with atomic_output(path) as temporary:
+            figure.savefig(temporary, dpi=dpi, format=path.suffix[1:])
     return paths
 
 

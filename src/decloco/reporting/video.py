@@ -18,7 +18,6 @@ from __future__ import annotations
 import ctypes.util
 import importlib
 import os
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -37,6 +36,7 @@ import imageio_ffmpeg  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
+from decloco.atomic import atomic_output  # noqa: E402
 from decloco.bodies import Body, build_model  # noqa: E402
 from decloco.bodies.mjcf import RobotModel  # noqa: E402
 from decloco.controllers import Controller  # noqa: E402
@@ -163,15 +163,12 @@ def render_video(controller: Controller, params: np.ndarray, body: Body, output:
 
 def _write_atomically(output: Path, frames: Iterator[np.ndarray], fps: float, size: tuple[int, int]) -> None:
     """Encode into a temporary file beside ``output``, then rename: never half a video."""
-    output.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=output.parent, prefix=f".{output.name}.", suffix=output.suffix)
-    os.close(handle)
-    try:
+    with atomic_output(output) as temporary:
         if output.suffix.lower() == ".gif":
-            iio.imwrite(temporary, np.stack(list(frames)), extension=".gif", duration=1000.0 / fps, loop=0)
+            iio.imwrite(str(temporary), np.stack(list(frames)), extension=".gif", duration=1000.0 / fps, loop=0)
         else:
             writer = imageio_ffmpeg.write_frames(
-                temporary, size, fps=fps, codec="libx264", pix_fmt_in="rgb24", pix_fmt_out="yuv420p",
+                str(temporary), size, fps=fps, codec="libx264", pix_fmt_in="rgb24", pix_fmt_out="yuv420p",
                 quality=8, macro_block_size=1, ffmpeg_log_level="error",
             )
             writer.send(None)
@@ -180,13 +177,6 @@ def _write_atomically(output: Path, frames: Iterator[np.ndarray], fps: float, si
                     writer.send(np.ascontiguousarray(frame))
             finally:
                 writer.close()
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(temporary, 0o666 & ~umask)  # mkstemp makes it private; a video is an ordinary file
-        os.replace(temporary, output)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
 
 
 def _open_gl_context(width: int, height: int):
