@@ -1,12 +1,15 @@
 """The ``decloco`` command line: a thin layer over the package.
 
 Each capability's commands live in their own module below; user errors (``UserError``) become
-one line on stderr and exit status 1, never a traceback.
+one line on stderr and exit status 1, a command line click cannot parse one line and exit
+status 2, never a traceback. SIGTERM unwinds like Ctrl-C, so temporary files are removed and a
+training run writes its checkpoint.
 """
 
 from __future__ import annotations
 
 import importlib
+import signal
 import sys
 
 import click
@@ -28,15 +31,30 @@ for _name in COMMAND_MODULES:
     importlib.import_module(f"decloco.cli.{_name}").register(cli)
 
 
+class Terminated(SystemExit):
+    """Raised in the main thread on SIGTERM: cleanup (``finally``, ``except BaseException``) runs."""
+
+
+def _terminate(signum, frame) -> None:
+    raise Terminated(128 + signum)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Console entry point."""
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         cli.main(args=argv, prog_name="decloco", standalone_mode=False)
+    except Terminated as terminated:
+        click.echo("decloco: terminated", err=True)
+        sys.exit(terminated.code)
     except click.exceptions.Abort:
         click.echo("decloco: interrupted", err=True)
         sys.exit(130)
+    except click.exceptions.NoArgsIsHelpError as error:
+        error.show()  # `decloco train` alone: the help, as asked for
+        sys.exit(error.exit_code)
     except click.ClickException as error:
-        error.show()
+        click.echo(f"decloco: error: {_one_line(error)}", err=True)
         sys.exit(error.exit_code)
     except UserError as error:
         click.echo(f"decloco: error: {error}", err=True)
@@ -44,3 +62,14 @@ def main(argv: list[str] | None = None) -> None:
     except KeyboardInterrupt:
         click.echo("decloco: interrupted", err=True)
         sys.exit(130)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _one_line(error: click.ClickException) -> str:
+    """click's message on one line, pointing to the command's --help for a usage error."""
+    message = " ".join(error.format_message().split())
+    context = getattr(error, "ctx", None)
+    if isinstance(error, click.UsageError) and context is not None:
+        message += f" (see '{context.command_path} --help')"
+    return message
