@@ -11,6 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import cached_property
 
+import math
+
 import numpy as np
 
 from decloco.bodies import geometry
@@ -28,6 +30,9 @@ MODULE_TYPES = tuple(FACES)
 FACE_YAW_DEG = {"front": 0.0, "left": 90.0, "back": 180.0, "right": -90.0, "attachment": 0.0}
 
 Path = tuple[str, ...]
+# The deepest module may hang this many modules below the core (the standard bodies: at most
+# 6). MuJoCo runs out of its stack for chains of about 300, Python's parsers near 500.
+MAX_DEPTH = 100
 
 
 class BodyError(UserError):
@@ -131,7 +136,7 @@ def body_from_tree(name: str, tree: object, where: str = "tree") -> Body:
         raise BodyError(f"{where}: expected an object with \"type\": \"core\"")
     if tree.get("type") != "core":
         raise BodyError(f"{where}.type: the root module must be \"core\", got {tree.get('type')!r}")
-    root = _module_from_dict(tree, where, is_root=True)
+    root = _module_from_dict(tree, where, is_root=True, depth=0)
     body = Body(name=name, root=root)
     if body.num_hinges == 0:
         raise BodyError(f"{where}: the body has no hinge, so there is nothing to control")
@@ -139,7 +144,11 @@ def body_from_tree(name: str, tree: object, where: str = "tree") -> Body:
     return body
 
 
-def _module_from_dict(data: object, where: str, *, is_root: bool = False) -> Module:
+def _module_from_dict(data: object, where: str, *, is_root: bool = False, depth: int) -> Module:
+    if depth > MAX_DEPTH:
+        file = where.rsplit(": tree", 1)[0]  # the full path to this module would be hundreds of faces long
+        raise BodyError(f"{file}: the body is more than {MAX_DEPTH} modules deep from the core (at most "
+                        f"{MAX_DEPTH}: MuJoCo cannot simulate much longer chains)")
     if not isinstance(data, dict):
         raise BodyError(f"{where}: expected a module object, got {type(data).__name__}")
     allowed_keys = {"type", "children"} | (set() if is_root else {"rotation_deg"})
@@ -154,7 +163,7 @@ def _module_from_dict(data: object, where: str, *, is_root: bool = False) -> Mod
     rotation = 0.0
     if not is_root:
         rotation = data.get("rotation_deg", 0.0)
-        if isinstance(rotation, bool) or not isinstance(rotation, (int, float)) or not np.isfinite(rotation):
+        if isinstance(rotation, bool) or not isinstance(rotation, (int, float)) or not _finite(rotation):
             raise BodyError(f"{where}.rotation_deg: expected a number of degrees, got {rotation!r}")
         if float(rotation) % 90.0 != 0.0:
             raise BodyError(f"{where}.rotation_deg: must be a multiple of 90 degrees, got {rotation!r}")
@@ -166,11 +175,19 @@ def _module_from_dict(data: object, where: str, *, is_root: bool = False) -> Mod
         if face not in faces:
             raise BodyError(f"{where}.children.{face}: a {kind} has no face {face!r} (faces: {', '.join(faces)})")
     children = {
-        face: _module_from_dict(children_data[face], f"{where}.children.{face}")
+        face: _module_from_dict(children_data[face], f"{where}.children.{face}", depth=depth + 1)
         for face in faces
         if face in children_data
     }
     return Module(type=kind, rotation_deg=float(rotation), children=children)
+
+
+def _finite(number: int | float) -> bool:
+    """True for a finite number, also for an integer too large for a float (which is not)."""
+    try:
+        return math.isfinite(number)
+    except OverflowError:
+        return False
 
 
 def _check_no_overlap(body: Body, where: str) -> None:
