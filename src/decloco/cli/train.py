@@ -101,7 +101,7 @@ def _named_after_flag(error: UserError, overrides: dict) -> UserError:
 
 
 def _clock(seconds: float) -> str:
-    if not math.isfinite(seconds):
+    if not math.isfinite(seconds) or seconds > 1e12:  # beyond what timedelta holds: ~30000 years
         return "?"
     return str(datetime.timedelta(seconds=round(seconds)))
 

@@ -30,7 +30,9 @@ from decloco.bodies import Body, resolve_body, standard_names
 from decloco.controllers import CONTROLLER_NAMES, Controller, make_controller
 from decloco.errors import UserError
 from decloco.fitness import FitnessConfig
+from decloco.limits import MAX_GENERATIONS, MAX_POPSIZE, MAX_THREADS, check_batch, check_episode
 from decloco.simulation import SimulationConfig
+from decloco.userfiles import read_user_text
 
 PRESETS = ("paper", "quick", "smoke")
 SECTIONS = ("run", "simulation", "fitness", "optimizer")
@@ -105,6 +107,11 @@ _COUNTS = {
     ("run", "checkpoint_every"): 1, ("run", "read_best_at"): 1,
     ("simulation", "control_period"): 1, ("fitness", "movement_warmup"): 0,
 }
+# ... and the most (see decloco.limits): beyond these a run cannot finish, or runs out of memory.
+_MOST = {
+    ("run", "generations"): MAX_GENERATIONS, ("run", "popsize"): MAX_POPSIZE, ("run", "threads"): MAX_THREADS,
+    ("run", "actors"): MAX_POPSIZE, ("run", "neighbours"): 64, ("run", "sinusoids"): 1024, ("run", "hidden"): 1024,
+}
 _POSITIVE = {("simulation", "seconds"), ("optimizer", "radius_init"), ("optimizer", "max_speed"),
              ("optimizer", "center_learning_rate")}
 _NON_NEGATIVE = {("optimizer", "stdev_learning_rate")}
@@ -118,12 +125,7 @@ def preset_text(name: str) -> str:
 
 
 def read_toml(path: str | Path) -> dict:
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise UserError(f"{path}: cannot read the config file ({error.strerror or error})") from None
-    return parse_toml(text, str(path))
+    return parse_toml(read_user_text(path, "config file"), str(path))
 
 
 def parse_toml(text: str, source: str) -> dict:
@@ -137,6 +139,11 @@ def merge(base: dict, override: dict, source: str) -> dict:
     """``base`` with each section's keys replaced by ``override``'s (sections are tables)."""
     result = copy.deepcopy(base)
     for section, values in override.items():
+        if section not in SECTIONS and not isinstance(values, dict):
+            home = next((name for name, kind in _SECTION_TYPES.items() if section in {f.name for f in fields(kind)}),
+                        None)
+            hint = f"put it under [{home}]" if home else f"settings go in the sections {', '.join(SECTIONS)}"
+            raise UserError(f"{source}: {section} is outside any section: {hint}")
         if section not in SECTIONS:
             raise UserError(f"{source}: unknown section [{section}] (known: {', '.join(SECTIONS)})")
         if not isinstance(values, dict):
@@ -169,7 +176,7 @@ def config_from_dict(data: dict, *, source: str = "config") -> Config:
         known = {f.name: f for f in fields(kind)}
         for key in values:
             if key not in known:
-                raise UserError(f"unknown setting [{section}] {key} (known: {', '.join(known)})")
+                raise UserError(f"{source}: unknown setting [{section}] {key} (known: {', '.join(known)})")
         checked = {}
         for key, value in values.items():
             checked[key] = _checked_value(section, key, value, type(getattr(kind(), key)))
@@ -206,14 +213,19 @@ def config_from_dict(data: dict, *, source: str = "config") -> Config:
     if optimizer.symmetric and config.run.popsize % 2:
         raise UserError(f"[run] popsize must be even with symmetric sampling ([optimizer] symmetric = true), "
                         f"got {config.run.popsize}")
+    if config.run.actors == 1:
+        raise UserError("[run] actors must be 0 (no Ray) or at least 2 (Ray actors, each a slice of the population), "
+                        "got 1")
     if config.run.actors > config.run.popsize:
         raise UserError(f"[run] actors ({config.run.actors}) must not exceed popsize ({config.run.popsize}): "
                         "each actor evaluates a slice of the population")
-    if config.simulation.steps < 1:
-        raise UserError(f"[simulation] seconds is shorter than one physics step, got {config.simulation.seconds!r}")
+    simulation = config.simulation
+    check_episode(simulation.seconds, simulation.control_period, "[simulation] seconds")
     if config.fitness.movement_warmup >= config.simulation.num_controls - 1:
         raise UserError(f"[fitness] movement_warmup ({config.fitness.movement_warmup}) must be below the episode's "
                         f"{config.simulation.num_controls} control steps minus 1")
+    check_batch(config.run.popsize, simulation.num_controls, [body.num_hinges for body in config.bodies()],
+                what="solutions ([run] popsize)")
     return config
 
 
@@ -231,6 +243,9 @@ def _checked_value(section: str, key: str, value: Any, kind: type) -> Any:
             raise UserError(f"{where} must be at least {least}, got {value}")
         if key == "seed" and value > _MAX_SEED:
             raise UserError(f"{where} must be below 2**63, got {value}")
+        most = _MOST.get((section, key))
+        if most is not None and value > most:
+            raise UserError(f"{where} must be at most {most}, got {value}")
         return value
     if kind is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):

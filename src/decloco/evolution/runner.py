@@ -24,7 +24,9 @@ from decloco.evolution.training import Training
 def check_new_run_directory(path: str | Path) -> Path:
     """``path`` if a new run may be written there (absent or empty); UserError otherwise."""
     path = Path(path)
-    if path.exists() and (not path.is_dir() or any(path.iterdir())):
+    if path.exists() and not path.is_dir():
+        raise UserError(f"{path} exists and is not a directory: choose another --out for the run directory")
+    if path.exists() and any(path.iterdir()):
         raise UserError(f"{path} already exists and is not empty: choose another --out, "
                         f"or continue that run with --resume {path}")
     return path
