@@ -8,6 +8,7 @@ JSON: ``{"controller": "decloco"|"scn0"|"mlp4", "neighbours": 4, "sinusoids": 16
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,7 @@ import numpy as np
 from decloco.controllers.networks import Controller, make_controller
 from decloco.atomic import atomic_write_text
 from decloco.errors import UserError
+from decloco.userfiles import read_user_text
 
 
 def write_params(path: str | Path, controller: Controller, params: np.ndarray, **metadata) -> None:
@@ -36,10 +38,11 @@ def write_params(path: str | Path, controller: Controller, params: np.ndarray, *
 def read_params(path: str | Path) -> tuple[Controller, np.ndarray, dict]:
     """(controller, params (num_params,), metadata) from a params file; UserError if it is not one."""
     path = Path(path)
+    text = read_user_text(path, "params file")
     try:
-        document = json.loads(path.read_text())
-    except OSError as error:
-        raise UserError(f"{path}: cannot read the params file ({error.strerror or error})") from None
+        document = json.loads(text)
+    except RecursionError:
+        raise UserError(f"{path}: not a params file (nested too deep)") from None
     except json.JSONDecodeError as error:
         raise UserError(f"{path}: not a params file (invalid JSON at line {error.lineno})") from None
     if not isinstance(document, dict) or "controller" not in document or "params" not in document:
@@ -56,6 +59,9 @@ def read_params(path: str | Path) -> tuple[Controller, np.ndarray, dict]:
     params = document["params"]
     if not isinstance(params, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in params):
         raise UserError(f"{path}: \"params\" must be a list of numbers")
+    bad = next((index for index, value in enumerate(params) if not _finite(value)), None)
+    if bad is not None:  # JSON's NaN and Infinity, or a number too large for a float
+        raise UserError(f"{path}: \"params\" must be finite numbers, parameter {bad} is {params[bad]!r}")
     if len(params) != controller.num_params:
         raise UserError(
             f"{path}: {controller.name} with {controller.neighbours} neighbours takes "
@@ -63,3 +69,10 @@ def read_params(path: str | Path) -> tuple[Controller, np.ndarray, dict]:
         )
     metadata = {k: v for k, v in document.items() if k not in ("controller", "neighbours", "sinusoids", "hidden", "params")}
     return controller, np.asarray(params, dtype=np.float64), metadata
+
+
+def _finite(value: int | float) -> bool:
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an integer beyond any float
+        return False

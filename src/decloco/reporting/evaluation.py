@@ -23,6 +23,7 @@ from decloco.bodies.mjcf import TIMESTEP
 from decloco.controllers import Controller
 from decloco.errors import UserError
 from decloco.fitness import FitnessConfig, episode_terms, solution_fitness
+from decloco.limits import check_batch
 from decloco.reporting.statistics import GroupComparison, compare_groups, generalisation_ratio
 from decloco.simulation import Engine, SimulationConfig
 
@@ -36,7 +37,8 @@ def select_bodies(selection: str, training: Sequence[str] = TRAIN_BODIES) -> lis
     """Bodies named by ``--bodies``: comma-separated ``train``, ``test``, ``all`` or body names/files.
 
     ``train`` is the run's training set, ``test`` the paper's test set, ``all`` both plus every
-    standard body. Duplicates are dropped, the first mention keeps its place.
+    standard body. A body named twice is kept once, at its first mention; two different bodies
+    with one name (body files in two folders) are refused.
     """
     names: list[str] = []
     tokens = [token.strip() for token in str(selection).split(",")]
@@ -54,12 +56,15 @@ def select_bodies(selection: str, training: Sequence[str] = TRAIN_BODIES) -> lis
         else:
             names.append(token)
     bodies: list[Body] = []
-    seen: set[str] = set()
+    seen: dict[str, tuple[str, Body]] = {}
     for name in names:
         body = resolve_body(name)
         if body.name not in seen:
-            seen.add(body.name)
+            seen[body.name] = (name, body)
             bodies.append(body)
+        elif seen[body.name][1] != body:
+            raise UserError(f"--bodies: {name!r} and {seen[body.name][0]!r} are different bodies both called "
+                            f"{body.name!r}")
     return bodies
 
 
@@ -76,7 +81,7 @@ def random_params(controller: Controller, count: int, seed: int) -> np.ndarray:
     """(count x num_params) uniform in (−1, 1), row by row from default_rng(seed): the first k
     rows are those of ``random_params(controller, k, seed)``."""
     if count < 1:
-        raise UserError(f"--random needs at least 1 solution, got {count}")
+        raise UserError(f"random parameters: at least 1 solution, got {count}")
     rng = np.random.default_rng(seed)
     return np.stack([rng.uniform(-1.0, 1.0, controller.num_params) for _ in range(count)])
 
@@ -177,11 +182,13 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
             f"{controller.name} takes {controller.num_params} parameters, the solution has {params.shape[1]}"
         )
     if repeats < 1:
-        raise UserError(f"--repeats must be at least 1, got {repeats}")
+        raise UserError(f"repeats must be at least 1, got {repeats}")
     if noise is not None and not (noise >= 0 and math.isfinite(noise)):
-        raise UserError(f"--noise must be a finite σ >= 0, got {noise}")
+        raise UserError(f"noise must be a finite σ >= 0, got {noise}")
     if not bodies:
         raise UserError("no bodies to evaluate")
+    check_batch(len(params) * repeats, simulation.num_controls, [body.num_hinges for body in bodies],
+                copies=1 if noise is None else 2)
     solutions = len(params)
     tiled = np.repeat(params, repeats, axis=0)  # row s * repeats + r
     robots = [build_model(body, torque_limited=simulation.torque_limited) for body in bodies]

@@ -23,7 +23,9 @@ from decloco.bodies import TRAIN_BODIES
 from decloco.controllers import Controller, read_params
 from decloco.errors import UserError
 from decloco.fitness import FitnessConfig
+from decloco.limits import MAX_SECONDS
 from decloco.simulation import SimulationConfig
+from decloco.userfiles import read_user_text
 
 BEST_FILE = "best.json"
 GENERATIONS_FILE = "generations.csv"
@@ -97,12 +99,9 @@ def load_run(path: str | Path) -> Run:
 def read_generations(path: str | Path) -> dict[str, np.ndarray]:
     """Every column of a generations.csv as float arrays ('generation' as int); at least one row."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise UserError(f"{path.parent}: not a run directory (no {path.name})") from None
-    except OSError as error:
-        raise UserError(f"{path}: cannot read ({error.strerror or error})") from None
+    if not path.exists() and not path.is_symlink():
+        raise UserError(f"{path.parent}: not a run directory (no {path.name})")
+    text = read_user_text(path, "generations log")
     reader = csv.reader(text.splitlines())
     header = next(reader, None)
     if not header:
@@ -111,7 +110,7 @@ def read_generations(path: str | Path) -> dict[str, np.ndarray]:
     missing = [name for name in GENERATION_COLUMNS if name not in header]
     if missing:
         raise UserError(f"{path}: not a generations log (missing column {', '.join(missing)})")
-    rows = []
+    rows, row_lines = [], []
     for line, row in enumerate(reader, start=2):
         if not row or all(not cell.strip() for cell in row):
             continue
@@ -124,10 +123,15 @@ def read_generations(path: str | Path) -> dict[str, np.ndarray]:
             except ValueError:
                 raise UserError(f"{path}: line {line}, column {name}: not a number ({cell!r})") from None
         rows.append(values)
+        row_lines.append(line)
     if not rows:
         raise UserError(f"{path}: no generations logged yet")
     table = np.array(rows, dtype=np.float64)
     columns = {name: table[:, index] for index, name in enumerate(header)}
+    for name in GENERATION_COLUMNS:
+        if not np.all(np.isfinite(columns[name])):
+            line = row_lines[int(np.argmax(~np.isfinite(columns[name])))]
+            raise UserError(f"{path}: line {line}, column {name}: must be a finite number")
     generation = columns["generation"]
     if not np.all(np.isfinite(generation)) or np.any(generation != np.round(generation)):
         raise UserError(f"{path}: column generation must hold whole numbers")
@@ -184,10 +188,9 @@ def _read_solution(path: Path, run_dir: Path | None) -> Solution:
 
 
 def _read_toml(path: Path) -> dict:
+    text = read_user_text(path, "config file")
     try:
-        return tomllib.loads(path.read_text())
-    except OSError as error:
-        raise UserError(f"{path}: cannot read ({error.strerror or error})") from None
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise UserError(f"{path}: not valid TOML ({error})") from None
 
@@ -211,8 +214,8 @@ def _simulation_config(values: dict, where: str) -> SimulationConfig:
     seconds = values.get("seconds", SimulationConfig.seconds)
     period = values.get("control_period", SimulationConfig.control_period)
     limited = values.get("torque_limited", SimulationConfig.torque_limited)
-    if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or not seconds > 0:
-        raise UserError(f"{where}.seconds must be a positive number, got {seconds!r}")
+    if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or not 0 < seconds <= MAX_SECONDS:
+        raise UserError(f"{where}.seconds must be a positive number (at most {MAX_SECONDS:g}), got {seconds!r}")
     if isinstance(period, bool) or not isinstance(period, int) or period < 1:
         raise UserError(f"{where}.control_period must be a whole number of steps >= 1, got {period!r}")
     if not isinstance(limited, bool):

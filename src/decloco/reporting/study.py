@@ -25,6 +25,7 @@ are compared with the generalists on that body; every group appears in the fitne
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -40,8 +41,10 @@ from decloco.reporting import figures
 from decloco.reporting.evaluation import Report, evaluate_solutions, select_bodies
 from decloco.reporting.runs import GENERATIONS_FILE, Run, load_run
 from decloco.reporting.statistics import cliffs_delta, cohens_d, generalisation_ratio
+from decloco.userfiles import read_user_text
 
 ROLES = ("shipped", "baseline", "specialist", "calibration")
+PLAIN_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]*")
 GOAL_DISTANCE_M = 0.25  # the issue's goal: every one of the six bodies moves this far along x
 GOAL_RATIO = 0.70  # ... and the test bodies' mean is at least this share of the training bodies'
 SIX = (*TRAIN_BODIES, *TEST_BODIES)
@@ -106,10 +109,11 @@ class Study:
 def load_study(manifest: str | Path, *, threads: int | None = None) -> Study:
     """Read the manifest, load every run (all checked before any is simulated), re-run each best."""
     manifest = Path(manifest)
+    if not manifest.exists():
+        raise UserError(f"{manifest}: no such study manifest")
+    text = read_user_text(manifest, "study manifest")
     try:
-        document = tomllib.loads(manifest.read_text())
-    except FileNotFoundError:
-        raise UserError(f"{manifest}: no such study manifest") from None
+        document = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise UserError(f"{manifest}: not valid TOML ({error})") from None
     unknown = set(document) - {"title", "machine", "goal", "group"}
@@ -130,12 +134,19 @@ def load_study(manifest: str | Path, *, threads: int | None = None) -> Study:
         name, role = entry.get("name"), entry.get("role", "calibration")
         if not isinstance(name, str) or not name or name in names:
             raise UserError(f"{where}: needs a unique name, got {name!r}")
+        if not PLAIN_NAME.fullmatch(name):  # it names files: models/NAME.json, results/displacement_NAME.png
+            raise UserError(f"{where}: name {name!r} must be a plain file name (letters, digits, '.', '_', '-', "
+                            "not starting with '.')")
         names.add(name)
         if role not in ROLES:
             raise UserError(f"{where} ({name}): role must be one of {', '.join(ROLES)}, got {role!r}")
         runs = entry.get("runs")
         if not isinstance(runs, list) or not runs or not all(isinstance(run, str) for run in runs):
             raise UserError(f"{where} ({name}): runs must be a non-empty list of run directories")
+        places = [(manifest.parent / run).resolve() for run in runs]
+        twice = next((run for index, run in enumerate(runs) if places[index] in places[:index]), None)
+        if twice is not None:
+            raise UserError(f"{where} ({name}): lists the run {twice!r} twice")
         loaded = [load_run(manifest.parent / run) for run in runs]
         controllers = {run.controller_name for run in loaded}
         if len(controllers) > 1:
@@ -143,6 +154,8 @@ def load_study(manifest: str | Path, *, threads: int | None = None) -> Study:
         group = Group(name, role, str(entry.get("label", name)), str(entry.get("note", "")))
         pending.append((group, loaded))
     goal = document.get("goal", "decloco")
+    if "goal" not in document and goal not in names:
+        raise UserError(f"{manifest}: no goal = \"GROUP\": name the shipped group the goal is checked on")
     if goal not in names:
         raise UserError(f"{manifest}: goal {goal!r} is not the name of a group")
 
