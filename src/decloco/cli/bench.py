@@ -8,9 +8,13 @@ import click
 from rich.console import Console
 from rich.table import Table
 
+import mujoco
+
 from decloco.bodies import build_model, resolve_body
-from decloco.simulation import default_threads
-from decloco.simulation.bench import MIN_PAIRS, WORKLOADS, PairedTiming, run_bench
+from decloco.cli.options import SECONDS, SEED, IntRange, threads_option
+from decloco.limits import check_episode, check_memory
+from decloco.simulation import SimulationConfig, default_threads
+from decloco.simulation.bench import MIN_PAIRS, SCALING_EPISODES, WORKLOADS, PairedTiming, run_bench
 
 
 def register(cli: click.Group) -> None:
@@ -19,9 +23,9 @@ def register(cli: click.Group) -> None:
 
 @click.command()
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of tables.")
-@click.option("--episodes", type=int, default=64, show_default=True, help="Episodes run together.")
-@click.option("--threads", type=int, help="Threads of both the engine and the rollout (default: all cores).")
-@click.option("--seconds", type=float, default=6.0, show_default=True, help="Episode length.")
+@click.option("--episodes", type=IntRange(min=1), default=64, show_default=True, help="Episodes run together.")
+@threads_option()
+@click.option("--seconds", type=SECONDS, default=6.0, show_default=True, help="Episode length.")
 @click.option("--body", default="spider", show_default=True, help="A standard body or a body file.")
 @click.option("--workload", type=click.Choice(WORKLOADS), default="decloco", show_default=True,
               help="decloco: random DecLoco parameters (evaluate --random); sine: Revolve2's sine brain.")
@@ -29,15 +33,20 @@ def register(cli: click.Group) -> None:
               help=f"Interleaved (engine, rollout) pairs timed (at least {MIN_PAIRS}); the median ratio is reported.")
 @click.option("--scaling/--no-scaling", default=None,
               help="Also time over thread counts and over 16, 64, 254 episodes (default: on for tables, off for --json).")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the decloco workload's parameters.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the decloco workload's parameters.")
 @click.option("--no-torque-limit", is_flag=True, help="Lift the servo torque limit (as Revolve2's model has none).")
 def bench(as_json, episodes, threads, seconds, body, workload, pairs, scaling, seed, no_torque_limit) -> None:
     """Physics steps per second of the closed-loop engine and of MuJoCo's open-loop rollout
     replaying the same episodes (same body, controls, start states and threads), interleaved."""
     robot = build_model(resolve_body(body), torque_limited=not no_torque_limit)
     cores = default_threads()
-    threads = cores if threads is None else threads
+    threads = threads or cores  # 0 or not given: every core
     scaling = (not as_json) if scaling is None else scaling
+    check_episode(seconds, SimulationConfig.control_period, "--seconds")
+    most = max(episodes, *SCALING_EPISODES) if scaling else episodes
+    # The open-loop rollout keeps every physics step's state and sensors of every episode.
+    per_step = mujoco.mj_stateSize(robot.model, mujoco.mjtState.mjSTATE_FULLPHYSICS.value) + robot.model.nsensordata
+    check_memory(8 * most * SimulationConfig(seconds=seconds).steps * per_step, f"{most} episodes of {seconds:g} s")
     console = Console(stderr=True)
     report = run_bench(
         robot, workload_name=workload, episodes=episodes, threads=threads, seconds=seconds, pairs=pairs,

@@ -9,7 +9,7 @@ import click
 from rich.table import Table
 
 from decloco.cli.evaluate import wide_console
-from decloco.errors import UserError
+from decloco.cli.options import every_core_if_zero, threads_option
 from decloco.reporting.evaluation import evaluate_solutions, select_bodies
 from decloco.reporting.runs import Run, convergence_generation, load_run
 
@@ -22,15 +22,15 @@ def register(cli: click.Group) -> None:
 @click.argument("runs", nargs=-1, required=True, metavar="RUN_DIR...")
 @click.option("--bodies", default="train,test", show_default=True, metavar="train|test|all|NAME,...",
               help="Bodies on which each run's best.json is re-run for the displacement rows.")
-@click.option("--threads", type=int, help="Simulation threads (default: all cores).")
+@threads_option()
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of the table.")
 def compare(runs, bodies, threads, as_json) -> None:
     """Final best and median fitness, generation of convergence (first whose best-ever is within
     1 % of the final best-ever) and the forward displacement of each run's best.json per body."""
-    if threads is not None and threads < 1:
-        raise UserError(f"--threads must be at least 1, got {threads}")
     loaded = [load_run(path) for path in runs]  # every run checked before any is simulated
-    summaries = [summarise(run, bodies, threads) for run in loaded]
+    for run in loaded:
+        select_bodies(bodies, run.best.training_bodies)
+    summaries = [summarise(run, bodies, every_core_if_zero(threads)) for run in loaded]
     if as_json:
         click.echo(json.dumps({"runs": summaries}, allow_nan=False, default=str))
         return

@@ -11,9 +11,11 @@ from rich.console import Console
 from rich.table import Table
 
 from decloco.bodies import TRAIN_BODIES
+from decloco.cli.options import SEED, SECONDS, FloatRange, IntRange, every_core_if_zero, threads_option, with_seconds
 from decloco.controllers import CONTROLLER_NAMES, make_controller
 from decloco.errors import UserError
 from decloco.fitness import FitnessConfig
+from decloco.limits import check_batch
 from decloco.reporting.evaluation import GROUP_TITLES, GROUPS, Report, evaluate_solutions, random_params, select_bodies
 from decloco.reporting.runs import load_solution
 from decloco.simulation import SimulationConfig
@@ -25,19 +27,19 @@ def register(cli: click.Group) -> None:
 
 @click.command()
 @click.argument("source", required=False, metavar="RUN_DIR|PARAMS_FILE")
-@click.option("--random", "random_count", type=int, metavar="N",
+@click.option("--random", "random_count", type=IntRange(min=1), metavar="N",
               help="Evaluate N random parameter vectors, uniform in (-1, 1), instead of a file.")
 @click.option("--controller", type=click.Choice(CONTROLLER_NAMES),
               help="With --random: the controller to draw for (default decloco).")
 @click.option("--bodies", metavar="train|test|all|NAME,...",
               help="Bodies to evaluate, comma-separated (default: train,test for a solution; train for --random).")
-@click.option("--repeats", type=int, default=1, show_default=True,
+@click.option("--repeats", type=IntRange(min=1), default=1, show_default=True,
               help="Episodes per (solution, body), run as one batch; their spread shows determinism.")
-@click.option("--noise", type=float, metavar="SIGMA",
+@click.option("--noise", type=FloatRange(min=0.0), metavar="SIGMA",
               help="Random initial yaw and N(0, SIGMA) joint-target noise, different per repeat.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of --random and of --noise.")
-@click.option("--seconds", type=float, help="Episode length (default: the run's, or 6 s).")
-@click.option("--threads", type=int, help="Simulation threads (default: all cores).")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of --random and of --noise.")
+@click.option("--seconds", type=SECONDS, help="Episode length (default: the run's, or 6 s).")
+@threads_option()
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of tables.")
 def evaluate(source, random_count, controller, bodies, repeats, noise, seed, seconds, threads, as_json) -> None:
     """Fitness, its terms, displacement and speed per body, with training vs test effect sizes."""
@@ -52,23 +54,22 @@ def evaluate(source, random_count, controller, bodies, repeats, noise, seed, sec
         title = f"{solution.path} ({chosen.name}" + (
             f", generation {solution.generation})" if solution.generation is not None else ")"
         )
-        bodies = bodies or "train,test"
+        bodies = "train,test" if bodies is None else bodies
     else:
         chosen = make_controller(controller or "decloco")
-        params = random_params(chosen, random_count, seed)
+        params = None  # drawn once the batch is known to fit in memory
         simulation, fitness, training = SimulationConfig(), FitnessConfig(), TRAIN_BODIES
         title = f"{random_count} random {chosen.name} solutions (seed {seed})"
-        bodies = bodies or "train"
-    if seconds is not None:
-        if not (seconds > 0 and math.isfinite(seconds)):
-            raise UserError(f"--seconds must be a positive number, got {seconds}")
-        simulation = SimulationConfig(seconds=seconds, control_period=simulation.control_period,
-                                      torque_limited=simulation.torque_limited)
-    if threads is not None and threads < 1:
-        raise UserError(f"--threads must be at least 1, got {threads}")
+        bodies = "train" if bodies is None else bodies
+    simulation = with_seconds(simulation, seconds)
+    selected = select_bodies(bodies, training)
+    if params is None:
+        check_batch(random_count * repeats, simulation.num_controls, [body.num_hinges for body in selected],
+                    copies=1 if noise is None else 2)
+        params = random_params(chosen, random_count, seed)
     report = evaluate_solutions(
-        chosen, params, select_bodies(bodies, training), simulation=simulation, fitness=fitness,
-        training=training, repeats=repeats, noise=noise, seed=seed, threads=threads,
+        chosen, params, selected, simulation=simulation, fitness=fitness,
+        training=training, repeats=repeats, noise=noise, seed=seed, threads=every_core_if_zero(threads),
     )
     if as_json:
         click.echo(json.dumps(report.to_json()))

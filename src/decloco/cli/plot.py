@@ -6,6 +6,8 @@ from pathlib import Path
 
 import click
 
+from decloco.atomic import output_target
+from decloco.cli.options import SEED, FloatRange, IntRange, every_core_if_zero, threads_option
 from decloco.errors import UserError
 from decloco.reporting import figures
 from decloco.reporting.evaluation import evaluate_solutions, select_bodies
@@ -20,13 +22,13 @@ def register(cli: click.Group) -> None:
 @click.argument("runs", nargs=-1, required=True, metavar="RUN_DIR...")
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), default=Path("figures"),
               show_default=True, help="Folder for the figures: one subfolder per run, Fig. 8 at the top.")
-@click.option("--repeats", type=int, default=3, show_default=True,
+@click.option("--repeats", type=IntRange(min=1), default=3, show_default=True,
               help="Episodes per body behind the error bars of Fig. 7a.")
-@click.option("--noise", type=float, metavar="SIGMA", help="Evaluate with random yaw and N(0, SIGMA) target noise.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of --noise.")
+@click.option("--noise", type=FloatRange(min=0.0), metavar="SIGMA", help="Evaluate with random yaw and N(0, SIGMA) target noise.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of --noise.")
 @click.option("--bodies", default="all", show_default=True, metavar="train|test|all|NAME,...",
               help="Bodies that best.json is re-run on (Fig. 7a keeps the training and test ones).")
-@click.option("--threads", type=int, help="Simulation threads (default: all cores).")
+@threads_option()
 def plot(runs, out, repeats, noise, seed, bodies, threads) -> None:
     """The paper's figures: fitness kinetics, per-body fitness, training vs test, ablations.
 
@@ -35,21 +37,25 @@ def plot(runs, out, repeats, noise, seed, bodies, threads) -> None:
 
     Figures 7a, 7b and the displacement chart re-run each run's best.json on every body.
     """
-    if threads is not None and threads < 1:
-        raise UserError(f"--threads must be at least 1, got {threads}")
-    loaded = [load_run(path) for path in runs]  # every run checked before anything is drawn
+    threads = every_core_if_zero(threads)
+    # Everything is checked before the first figure is written: runs, bodies, the output folder.
+    loaded = [load_run(path) for path in runs]
+    chosen = [select_bodies(bodies, run.best.training_bodies) for run in loaded]
     folders = _unique_names([run.name for run in loaded])
+    _check_folder(out)
+    for folder in folders:
+        _check_folder(out / folder)
     written: list[Path] = []
-    for run, folder in zip(loaded, folders):
+    for run, folder, selected in zip(loaded, folders, chosen):
         best = run.best
         label = f"{run.name} ({run.controller_name})"
-        written += figures.save_figure(figures.kinetics_figure(run.generations, f"Fitness kinetics: {label}"),
-                                       out / folder / "fig6_kinetics")
         report = evaluate_solutions(
-            best.controller, best.params[None], select_bodies(bodies, best.training_bodies),
+            best.controller, best.params[None], selected,
             simulation=best.simulation, fitness=best.fitness, training=best.training_bodies,
             repeats=repeats, noise=noise, seed=seed, threads=threads,
         )
+        written += figures.save_figure(figures.kinetics_figure(run.generations, f"Fitness kinetics: {label}"),
+                                       out / folder / "fig6_kinetics")
         paper = report.only([b.name for b in report.bodies.values() if b.group in ("train", "test")])
         written += figures.save_figure(figures.per_body_figure(paper, f"Fitness per body: {label}"),
                                        out / folder / "fig7a_per_body")
@@ -62,6 +68,15 @@ def plot(runs, out, repeats, noise, seed, bodies, threads) -> None:
     written += figures.save_figure(figures.ablation_figure(curves), out / "fig8_ablation")
     for path in written:
         click.echo(f"wrote {path}")
+
+
+def _check_folder(folder: Path) -> None:
+    """Refuse an output folder that is a file (or anything but a folder) before any figure is drawn."""
+    if folder.exists() and not folder.is_dir():
+        raise UserError(f"{folder}: exists and is not a folder, so the figures cannot go there")
+    for stem in ("fig6_kinetics", "fig7a_per_body", "fig7b_train_test", "displacement_per_body", "fig8_ablation"):
+        for suffix in (".png", ".pdf"):
+            output_target(folder / f"{stem}{suffix}")
 
 
 def _unique_names(names: list[str]) -> list[str]:

@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
-import math
 import re
 from pathlib import Path
 
 import click
 
+from decloco.atomic import output_target
 from decloco.bodies import resolve_body
+from decloco.cli.options import SECONDS, FloatRange, threads_option, with_seconds
 from decloco.errors import UserError
+from decloco.limits import MAX_FPS, MAX_FRAME_SIDE, check_memory
 from decloco.reporting.runs import load_solution
-from decloco.simulation import SimulationConfig
+from decloco.simulation import default_threads
 
 
 def register(cli: click.Group) -> None:
@@ -23,26 +25,26 @@ def register(cli: click.Group) -> None:
 @click.option("--body", required=True, help="The body to film: a standard name or a body file.")
 @click.option("-o", "--output", "output", required=True, type=click.Path(dir_okay=False, path_type=Path),
               help="Video to write: .mp4 (H.264) or .gif.")
-@click.option("--seconds", type=float, help="Episode length (default: the run's).")
+@click.option("--seconds", type=SECONDS, help="Episode length (default: the run's).")
 @click.option("--size", default="640x480", show_default=True, metavar="WxH", help="Frame size in pixels.")
-@click.option("--fps", type=float, default=30.0, show_default=True, help="Frames per second.")
-@click.option("--threads", type=int, default=1, show_default=True, help="Simulation threads.")
+@click.option("--fps", type=FloatRange(min=1.0, max=MAX_FPS), default=30.0, show_default=True,
+              help=f"Frames per second (1 to {MAX_FPS:g}).")
+@threads_option(default=1)
 def render(source, body, output, seconds, size, fps, threads) -> None:
     """Film a solution on BODY, headless, from a camera that follows the robot."""
     from decloco.reporting.video import render_video  # sets up headless OpenGL: only when filming
 
     solution = load_solution(source)
     robot_body = resolve_body(body)
-    simulation = solution.simulation
-    if seconds is not None:
-        if not (seconds > 0 and math.isfinite(seconds)):
-            raise UserError(f"--seconds must be a positive number, got {seconds}")
-        simulation = SimulationConfig(seconds=seconds, control_period=simulation.control_period,
-                                      torque_limited=simulation.torque_limited)
-    if threads < 1:
-        raise UserError(f"--threads must be at least 1, got {threads}")
+    simulation = with_seconds(solution.simulation, seconds)
+    width, height = parse_size(size)
+    output_target(output)
+    if output.suffix.lower() == ".gif":  # a GIF's frames are all held in memory before it is written
+        check_memory(round(simulation.seconds * fps) * width * height * 3,
+                     f"a GIF of {simulation.seconds:g} s at {fps:g} fps, {width}x{height}",
+                     "film fewer seconds, fewer frames per second or smaller frames, or write an .mp4")
     written = render_video(solution.controller, solution.params, robot_body, output, simulation=simulation,
-                           size=parse_size(size), fps=fps, threads=threads)
+                           size=(width, height), fps=fps, threads=threads or default_threads())
     note = " (the episode diverged: the robot was reset)" if written["diverged"] else ""
     click.echo(
         f"wrote {output}: {robot_body.name}, {written['frames']} frames at {fps:g} fps, "
@@ -56,4 +58,7 @@ def parse_size(text: str) -> tuple[int, int]:
     match = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
     if not match:
         raise UserError(f"--size {text!r}: write it as WIDTHxHEIGHT, e.g. 640x480")
-    return int(match.group(1)), int(match.group(2))
+    width, height = int(match.group(1)), int(match.group(2))
+    if max(width, height) > MAX_FRAME_SIDE:
+        raise UserError(f"--size {text}: at most {MAX_FRAME_SIDE} pixels a side")
+    return width, height

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import click
 
+from decloco.cli.options import every_core_if_zero, threads_option
+from decloco.atomic import output_target
 from decloco.errors import UserError
 from decloco.reporting.study import goal_check, load_study, ship_models, write_results
 
@@ -20,18 +22,22 @@ def register(cli: click.Group) -> None:
               show_default=True, help="Markdown to write; its PNG figures go to results/ beside it.")
 @click.option("--models", "models", type=click.Path(file_okay=False, path_type=Path), default=Path("models"),
               show_default=True, help="Folder for each shipped group's NAME.json and NAME.generations.csv.")
-@click.option("--threads", type=int, help="Simulation threads (default: all cores).")
+@threads_option()
 def report(manifest, output, models, threads) -> None:
     """Re-run every run of a study on all bodies and write the results document, figures and models.
 
     STUDY.toml lists groups of run directories (see docs/results.md's first lines and
     studies/study.toml); the document is written from the runs alone, so it regenerates exactly.
     """
-    if threads is not None and threads < 1:
-        raise UserError(f"--threads must be at least 1, got {threads}")
     if output.suffix.lower() != ".md":
         raise UserError(f"--out {output}: the results document must be a .md file")
-    study = load_study(manifest, threads=threads)
+    output_target(output)
+    if models.exists() and not models.is_dir():
+        raise UserError(f"--models {models}: exists and is not a folder")
+    study = load_study(manifest, threads=every_core_if_zero(threads))
+    for group in study.role("shipped"):  # every target checked before the first is written
+        output_target(models / f"{group.name}.json")
+        output_target(models / f"{group.name}.generations.csv")
     written = write_results(study, output, manifest_name=manifest.as_posix())
     written += ship_models(study, models)
     for path in written:
