@@ -27,6 +27,14 @@ DISTANCE_FORMS = ("squared", "forward")
 AGGREGATES = ("min", "mean")
 
 
+def _finite(number: int | float) -> bool:
+    """True for a finite number, False for nan, infinity and an integer beyond any float."""
+    try:
+        return bool(np.isfinite(float(number)))
+    except OverflowError:
+        return False
+
+
 @dataclass(frozen=True)
 class FitnessConfig:
     """The fitness formulation; the defaults are the paper's."""
@@ -39,6 +47,10 @@ class FitnessConfig:
     movement_warmup: int = 0
 
     def __post_init__(self):
+        for name in ("distance_weight", "movement_weight", "asymmetry_weight"):
+            weight = getattr(self, name)
+            if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not _finite(weight):
+                raise UserError(f"fitness.{name} must be a finite number, got {weight!r}")
         if self.distance not in DISTANCE_FORMS:
             raise UserError(f"fitness.distance must be one of {', '.join(DISTANCE_FORMS)}, got {self.distance!r}")
         if self.aggregate not in AGGREGATES:

@@ -23,7 +23,7 @@ from decloco.bodies import TRAIN_BODIES
 from decloco.controllers import Controller, read_params
 from decloco.errors import UserError
 from decloco.fitness import FitnessConfig
-from decloco.limits import MAX_SECONDS
+from decloco.limits import MAX_SECONDS, check_episode
 from decloco.simulation import SimulationConfig
 from decloco.userfiles import read_user_text
 
@@ -220,6 +220,7 @@ def _simulation_config(values: dict, where: str) -> SimulationConfig:
         raise UserError(f"{where}.control_period must be a whole number of steps >= 1, got {period!r}")
     if not isinstance(limited, bool):
         raise UserError(f"{where}.torque_limited must be true or false, got {limited!r}")
+    check_episode(float(seconds), period, f"{where}.seconds")
     return SimulationConfig(seconds=float(seconds), control_period=period, torque_limited=limited)
 
 
