@@ -36,6 +36,8 @@ class Terminated(SystemExit):
 
 
 def _terminate(signum, frame) -> None:
+    # Python drops an exception raised inside a fork hook: a second SIGTERM then ends the process at once.
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     raise Terminated(128 + signum)
 
 

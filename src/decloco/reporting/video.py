@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import ctypes.util
 import importlib
+import logging
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -175,8 +176,11 @@ def _write_atomically(output: Path, frames: Iterator[np.ndarray], fps: float, si
             try:
                 for frame in frames:
                     writer.send(np.ascontiguousarray(frame))
-            finally:
+            except BaseException:  # stopped (e.g. SIGTERM): its warnings about the abandoned video are noise
+                logging.getLogger("imageio_ffmpeg").setLevel(logging.ERROR)
                 writer.close()
+                raise
+            writer.close()
 
 
 def _open_gl_context(width: int, height: int):
