@@ -19,6 +19,7 @@ MAX_POPSIZE = 100_000
 MAX_THREADS = 1024
 MAX_MEMORY_GIB = 4  # what one batch of episodes (or a GIF's frames) holds in memory at once
 MAX_FPS = 240.0
+MAX_PAIRS = 1000  # timed (engine, rollout) pairs of decloco bench
 MAX_FRAME_SIDE = 4096  # pixels, each side of a video frame
 _GIB = 2**30
 

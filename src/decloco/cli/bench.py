@@ -5,14 +5,13 @@ from __future__ import annotations
 import json
 
 import click
+import mujoco
 from rich.console import Console
 from rich.table import Table
 
-import mujoco
-
 from decloco.bodies import build_model, resolve_body
 from decloco.cli.options import SECONDS, SEED, IntRange, threads_option
-from decloco.limits import check_episode, check_memory
+from decloco.limits import MAX_PAIRS, check_episode, check_memory
 from decloco.simulation import SimulationConfig, default_threads
 from decloco.simulation.bench import MIN_PAIRS, SCALING_EPISODES, WORKLOADS, PairedTiming, run_bench
 
@@ -29,7 +28,7 @@ def register(cli: click.Group) -> None:
 @click.option("--body", default="spider", show_default=True, help="A standard body or a body file.")
 @click.option("--workload", type=click.Choice(WORKLOADS), default="decloco", show_default=True,
               help="decloco: random DecLoco parameters (evaluate --random); sine: Revolve2's sine brain.")
-@click.option("--pairs", type=int, default=5, show_default=True,
+@click.option("--pairs", type=IntRange(max=MAX_PAIRS), default=5, show_default=True,
               help=f"Interleaved (engine, rollout) pairs timed (at least {MIN_PAIRS}); the median ratio is reported.")
 @click.option("--scaling/--no-scaling", default=None,
               help="Also time over thread counts and over 16, 64, 254 episodes (default: on for tables, off for --json).")

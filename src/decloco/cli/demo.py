@@ -46,7 +46,7 @@ def demo(ctx: click.Context, out: Path | None, preset: str, threads: int | None)
     # Everything a later step needs is checked before minutes of training (the options are, by their types).
     check_new_run_directory(out)
     gl = os.environ.get("MUJOCO_GL", "").strip().lower()
-    if gl and gl not in ("egl", "osmesa", "glfw", "glx"):
+    if gl and gl not in ("egl", "osmesa", "glfw", "glx"):  # the backends decloco.reporting.video opens
         raise UserError(f"MUJOCO_GL={gl!r}: use egl or osmesa, or unset it, to film the gait without a display")
     ctx.invoke(train_command, preset=preset, out=out, threads=threads)
     threads = every_core_if_zero(threads)

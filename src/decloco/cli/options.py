@@ -38,8 +38,9 @@ class FloatRange(click.FloatRange):
         number = click.FLOAT.convert(value, param, ctx)
         low = "" if self.min is None else (f" > {self.min:g}" if self.min_open else f" >= {self.min:g}")
         high = "" if self.max is None else f" <= {self.max:g}"
-        if (not math.isfinite(number) or (self.min is not None and (number < self.min or self.min_open and number == self.min))
-                or (self.max is not None and number > self.max)):
+        below = self.min is not None and (number < self.min or (self.min_open and number == self.min))
+        above = self.max is not None and number > self.max
+        if not math.isfinite(number) or below or above:
             raise UserError(f"{_flag(param)} must be a finite number{low}{' and' if low and high else ''}{high}, "
                             f"got {value}")
         return number

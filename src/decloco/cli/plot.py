@@ -9,6 +9,7 @@ import click
 from decloco.atomic import output_target
 from decloco.cli.options import SEED, FloatRange, IntRange, every_core_if_zero, threads_option
 from decloco.errors import UserError
+from decloco.limits import check_batch
 from decloco.reporting import figures
 from decloco.reporting.evaluation import evaluate_solutions, select_bodies
 from decloco.reporting.runs import load_run
@@ -41,6 +42,9 @@ def plot(runs, out, repeats, noise, seed, bodies, threads) -> None:
     # Everything is checked before the first figure is written: runs, bodies, the output folder.
     loaded = [load_run(path) for path in runs]
     chosen = [select_bodies(bodies, run.best.training_bodies) for run in loaded]
+    for run, selected in zip(loaded, chosen):
+        check_batch(repeats, run.best.simulation.num_controls, [body.num_hinges for body in selected],
+                    copies=1 if noise is None else 2)
     folders = _unique_names([run.name for run in loaded])
     _check_folder(out)
     for folder in folders:
@@ -71,7 +75,8 @@ def plot(runs, out, repeats, noise, seed, bodies, threads) -> None:
 
 
 def _check_folder(folder: Path) -> None:
-    """Refuse an output folder that is a file (or anything but a folder) before any figure is drawn."""
+    """Refuse an output folder that is not a folder, or a figure's place (any of them) that is not a
+    regular file, before any figure is drawn."""
     if folder.exists() and not folder.is_dir():
         raise UserError(f"{folder}: exists and is not a folder, so the figures cannot go there")
     for stem in ("fig6_kinetics", "fig7a_per_body", "fig7b_train_test", "displacement_per_body", "fig8_ablation"):
