@@ -65,6 +65,11 @@ def work(tmp_path_factory) -> Path:
     (files / "utf16-params.json").write_bytes(json.dumps(params).encode("utf-16"))
     for name, value in (("nan", "NaN"), ("inf", "Infinity"), ("huge", "1" + "0" * 400)):
         (files / f"{name}-params.json").write_text(_with_first_param(json.dumps(params), value))
+    for name, section, key, value in (("weight", "fitness", "distance_weight", "x"),
+                                      ("period", "simulation", "control_period", 10**9)):
+        document = json.loads(json.dumps(params))
+        document["config"][section][key] = value
+        (files / f"{name}-params.json").write_text(json.dumps(document))
     for name in ("binbest", "bincsv", "nancsv"):
         run = root / name
         run.mkdir()
@@ -157,6 +162,7 @@ CASES = {
     "binary best.json": (["compare", "{W}/binbest"], "not UTF-8 text", 1),
     "binary generations.csv": (["compare", "{W}/bincsv"], "not UTF-8 text", 1),
     "binary generations.csv to plot": (["plot", "{W}/bincsv", "--out", "{W}/figs"], "not UTF-8 text", 1),
+    "a device as a body": (["bodies", "show", "/dev/zero"], "a device or socket, not a body file", 1),
     "a directory as a body": (["bodies", "show", "{W}/files"], "a directory, not a body file", 1),
     # 6. upper bounds, before any work
     "a billion billion generations": (["train", "--preset", "smoke", "--generations", "1000000000000000000", "--out", "{W}/new"], "at most 1000000", 1),
@@ -197,6 +203,8 @@ CASES = {
     "Infinity parameter": (["evaluate", "{W}/files/inf-params.json"], "must be finite numbers, parameter 0 is inf", 1),
     "parameter beyond a float": (["render", "{W}/files/huge-params.json", "--body", "gecko", "-o", "{W}/v.gif"], "must be finite numbers", 1),
     "NaN in generations.csv": (["compare", "{W}/nancsv"], "column best: must be a finite number", 1),
+    "a fitness weight that is not a number": (["evaluate", "{W}/files/weight-params.json"], "fitness.distance_weight must be a finite number, got 'x'", 1),
+    "a control period longer than the run's episode": (["evaluate", "{W}/files/period-params.json"], "config.simulation.seconds (0.5) must be longer than one control period", 1),
     "unknown top-level key": (["bodies", "show", "{W}/files/extra-key.json"], "unknown top-level key 'colour'", 1),
     "a number as the name": (["bodies", "show", "{W}/files/name42.json"], "name must be a non-empty string, got 42", 1),
     "one actor": (["train", "--preset", "smoke", "--actors", "1", "--out", "{W}/new"], "must be 0 (no Ray) or at least 2", 1),
@@ -311,10 +319,13 @@ def test_a_render_stopped_by_sigterm_leaves_no_temporary_file(work, tmp_path):
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=environment,
     )
     deadline = time.monotonic() + 120
-    while not list(tmp_path.glob(".v.mp4.*")) and process.poll() is None and time.monotonic() < deadline:
+
+    def writing() -> bool:  # the encoder has written into the temporary file beside the output
+        return any(path.stat().st_size > 0 for path in tmp_path.glob(".v.mp4.*"))
+
+    while not writing() and process.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert list(tmp_path.glob(".v.mp4.*")), "the render never started writing"
-    time.sleep(0.5)  # encoding under way
+    assert writing(), "the render never started writing"
     process.send_signal(signal.SIGTERM)
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 128 + signal.SIGTERM and stderr.decode() == "decloco: terminated\n"
@@ -338,3 +349,24 @@ def test_usage_errors_are_one_line_and_exit_2(run_cli):
 
 def test_a_standard_name_still_resolves_to_the_standard_body():
     assert resolve_body("spider").num_hinges == 8
+
+
+def test_demo_with_threads_0_goes_past_training(work, run_cli, tmp_path, monkeypatch):
+    """demo --threads 0 used to train fully and then fail in evaluate; training is stood in for by
+    copying the smoke run, the evaluation, figures and video run for real on every core."""
+    import shutil
+
+    import click
+
+    from decloco.cli import demo
+
+    @click.command()
+    @click.pass_context
+    def copy_run(ctx, preset, out, threads):
+        assert threads == 0
+        shutil.copytree(work / "R", out)
+
+    monkeypatch.setattr(demo, "train_command", copy_run)
+    code, out, err = run_cli("demo", "--preset", "smoke", "--threads", "0", "--out", str(tmp_path / "demo"))
+    assert code == 0, err
+    assert (tmp_path / "demo" / "evaluation.json").is_file() and (tmp_path / "demo" / "gecko.mp4").is_file()
