@@ -63,8 +63,13 @@ def train_command(preset, config_file, controller, bodies, generations, popsize,
             flags = ", ".join("--" + name.replace("_", "-") for name in fixed)
             raise UserError(f"--resume continues {resume_dir} with its own settings: {flags} cannot change them "
                             "(only --generations, --threads, --actors, --ray-address can)")
-        resume(resume_dir, generations=generations, threads=threads, actors=actors, ray_address=ray_address,
-               observers=(display,))
+        changes = {key: value for key, value in (("generations", generations), ("threads", threads),
+                                                 ("actors", actors)) if value is not None}
+        try:
+            resume(resume_dir, generations=generations, threads=threads, actors=actors, ray_address=ray_address,
+                   observers=(display,))
+        except UserError as error:
+            raise _named_after_flag(error, changes) from None
         return
 
     overrides = {key: given[flag] for flag, key in RUN_FLAGS.items() if given[flag] is not None}
