@@ -30,7 +30,8 @@ from decloco.bodies import Body, resolve_body, standard_names
 from decloco.controllers import CONTROLLER_NAMES, Controller, make_controller
 from decloco.errors import UserError
 from decloco.fitness import FitnessConfig
-from decloco.limits import MAX_GENERATIONS, MAX_POPSIZE, MAX_THREADS, check_batch, check_episode
+from decloco.limits import (MAX_GENERATIONS, MAX_HIDDEN, MAX_NEIGHBOURS, MAX_POPSIZE, MAX_SINUSOIDS, MAX_THREADS,
+                            check_batch, check_episode)
 from decloco.simulation import SimulationConfig
 from decloco.userfiles import read_user_text
 
@@ -110,7 +111,8 @@ _COUNTS = {
 # ... and the most (see decloco.limits): beyond these a run cannot finish, or runs out of memory.
 _MOST = {
     ("run", "generations"): MAX_GENERATIONS, ("run", "popsize"): MAX_POPSIZE, ("run", "threads"): MAX_THREADS,
-    ("run", "actors"): MAX_POPSIZE, ("run", "neighbours"): 64, ("run", "sinusoids"): 1024, ("run", "hidden"): 1024,
+    ("run", "actors"): MAX_POPSIZE, ("run", "neighbours"): MAX_NEIGHBOURS, ("run", "sinusoids"): MAX_SINUSOIDS,
+    ("run", "hidden"): MAX_HIDDEN,
 }
 _POSITIVE = {("simulation", "seconds"), ("optimizer", "radius_init"), ("optimizer", "max_speed"),
              ("optimizer", "center_learning_rate")}
