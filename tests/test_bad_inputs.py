@@ -81,6 +81,7 @@ def work(tmp_path_factory) -> Path:
     cells = lines[1].split(",")
     cells[1] = "nan"
     (root / "nancsv" / "generations.csv").write_text("\n".join([lines[0], ",".join(cells), *lines[2:]]) + "\n")
+    (files / "results").write_text("a file where report's figures would go")
     (files / "deep.json").write_text(_chain(101))
     (files / "deeper.json").write_text(_chain(500))
     rotation = {"tree": {"type": "core", "children": {"front": {"type": "hinge", "rotation_deg": 9 * 10**30}}}}
@@ -146,6 +147,7 @@ CASES = {
     "report onto a FIFO": (["report", "{W}/twice.toml", "--out", "{W}/fifo.md"], "not a regular file", 1),
     "train into a device": (["train", "--preset", "smoke", "--out", "/dev/null"], "exists and is not a directory", 1),
     # 3. group names are plain file names
+    "figures' folder is a file": (["report", "{W}/twice.toml", "--out", "{W}/files/r.md"], "files/results: exists and is not a folder", 1),
     "group name with a path": (["report", "{W}/evil.toml", "--out", "{W}/r.md", "--models", "{W}/m"], "must be a plain file name", 1),
     # 4. --threads
     "demo with negative threads": (["demo", "--preset", "smoke", "--threads", "-1", "--out", "{W}/demo"], "--threads must be at least 0", 1),

@@ -32,8 +32,9 @@ def report(manifest, output, models, threads) -> None:
     if output.suffix.lower() != ".md":
         raise UserError(f"--out {output}: the results document must be a .md file")
     output_target(output)
-    if models.exists() and not models.is_dir():
-        raise UserError(f"--models {models}: exists and is not a folder")
+    for folder, what in ((models, "--models"), (output.parent / "results", "the figures' folder")):
+        if folder.exists() and not folder.is_dir():
+            raise UserError(f"{what} {folder}: exists and is not a folder")
     study = load_study(manifest, threads=every_core_if_zero(threads))
     for group in study.role("shipped"):  # every target checked before the first is written
         output_target(models / f"{group.name}.json")
