@@ -143,11 +143,11 @@ def render_video(controller: Controller, params: np.ndarray, body: Body, output:
         raise UserError(f"{output}: the video must be a {' or '.join(FORMATS)} file")
     width, height = size
     if width < 16 or height < 16:
-        raise UserError(f"--size {width}x{height}: at least 16x16 pixels")
+        raise UserError(f"frame size {width}x{height}: at least 16x16 pixels")
     if suffix == ".mp4" and (width % 2 or height % 2):
-        raise UserError(f"--size {width}x{height}: MP4 (H.264) needs an even width and height")
+        raise UserError(f"frame size {width}x{height}: MP4 (H.264) needs an even width and height")
     if not (fps > 0 and np.isfinite(fps)):
-        raise UserError(f"--fps must be a positive number, got {fps}")
+        raise UserError(f"frames per second must be a positive number, got {fps}")
     robot = build_model(body, torque_limited=simulation.torque_limited)
     episode = record_episode(controller, params, robot, simulation, threads=threads)
     count = frame_count(simulation.seconds, fps)
