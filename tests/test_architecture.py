@@ -10,8 +10,8 @@ import decloco
 PACKAGE = Path(decloco.__file__).parent
 # Lowest first; a module may import from its own layer and the ones before it.
 LAYERS = (
-    ("errors", "atomic", "data", "presets"),
-    ("bodies",),
+    ("errors", "atomic", "userfiles", "data", "presets"),
+    ("bodies", "limits"),
     ("controllers",),
     ("simulation",),
     ("fitness",),

@@ -34,6 +34,14 @@ DISTANCE_FORMS = ("squared", "forward")
 AGGREGATES = ("min", "mean")
 
 
+def _finite(number: int | float) -> bool:
+    """True for a finite number, False for nan, infinity and an integer beyond any float."""
+    try:
+        return bool(np.isfinite(float(number)))
+    except OverflowError:
+        return False
+
+
 @dataclass(frozen=True)
 class FitnessConfig:
     """The fitness formulation; the defaults are the paper's."""
@@ -47,6 +55,10 @@ class FitnessConfig:
     repeats: int = 1  # episodes per (solution, body); a body's fitness is their mean
 
     def __post_init__(self):
+        for name in ("distance_weight", "movement_weight", "asymmetry_weight"):
+            weight = getattr(self, name)
+            if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not _finite(weight):
+                raise UserError(f"fitness.{name} must be a finite number, got {weight!r}")
         if self.distance not in DISTANCE_FORMS:
             raise UserError(f"fitness.distance must be one of {', '.join(DISTANCE_FORMS)}, got {self.distance!r}")
         if self.aggregate not in AGGREGATES:

@@ -64,8 +64,13 @@ def train_command(preset, config_file, controller, bodies, generations, popsize,
             flags = ", ".join("--" + name.replace("_", "-") for name in fixed)
             raise UserError(f"--resume continues {resume_dir} with its own settings: {flags} cannot change them "
                             "(only --generations, --threads, --actors, --ray-address can)")
-        resume(resume_dir, generations=generations, threads=threads, actors=actors, ray_address=ray_address,
-               observers=(display,))
+        changes = {key: value for key, value in (("generations", generations), ("threads", threads),
+                                                 ("actors", actors)) if value is not None}
+        try:
+            resume(resume_dir, generations=generations, threads=threads, actors=actors, ray_address=ray_address,
+                   observers=(display,))
+        except UserError as error:
+            raise _named_after_flag(error, changes) from None
         return
 
     overrides = {key: given[flag] for flag, key in RUN_FLAGS.items() if given[flag] is not None}
@@ -102,7 +107,7 @@ def _named_after_flag(error: UserError, overrides: dict) -> UserError:
 
 
 def _clock(seconds: float) -> str:
-    if not math.isfinite(seconds):
+    if not math.isfinite(seconds) or seconds > 1e12:  # beyond what timedelta holds: ~30000 years
         return "?"
     return str(datetime.timedelta(seconds=round(seconds)))
 

@@ -33,7 +33,10 @@ from decloco.bodies.mjcf import INTEGRATORS
 from decloco.controllers import CONTROLLER_NAMES, Controller, controller_kind, make_controller
 from decloco.errors import UserError
 from decloco.fitness import FitnessConfig
+from decloco.limits import (MAX_CANDIDATES, MAX_GENERATIONS, MAX_HIDDEN, MAX_NEIGHBOURS, MAX_PERTURBATION,
+                            MAX_POPSIZE, MAX_REPEATS, MAX_SINUSOIDS, MAX_THREADS, check_batch, check_episode)
 from decloco.simulation import SimulationConfig
+from decloco.userfiles import read_user_text
 
 PRESETS = ("paper", "quick", "smoke")
 SECTIONS = ("run", "simulation", "fitness", "optimizer")
@@ -116,6 +119,13 @@ _COUNTS = {
     ("run", "candidates"): 1, ("run", "select_repeats"): 1,
     ("simulation", "control_period"): 1, ("fitness", "movement_warmup"): 0, ("fitness", "repeats"): 1,
 }
+# ... and the most (see decloco.limits): beyond these a run cannot finish, or runs out of memory.
+_MOST = {
+    ("run", "generations"): MAX_GENERATIONS, ("run", "popsize"): MAX_POPSIZE, ("run", "threads"): MAX_THREADS,
+    ("run", "actors"): MAX_POPSIZE, ("run", "neighbours"): MAX_NEIGHBOURS, ("run", "sinusoids"): MAX_SINUSOIDS,
+    ("run", "hidden"): MAX_HIDDEN, ("run", "center_every"): MAX_GENERATIONS, ("run", "candidates"): MAX_CANDIDATES,
+    ("run", "select_repeats"): MAX_REPEATS, ("fitness", "repeats"): MAX_REPEATS,
+}
 _POSITIVE = {("simulation", "seconds"), ("simulation", "timestep"), ("optimizer", "radius_init"), ("optimizer", "max_speed"),
              ("optimizer", "center_learning_rate")}
 _NON_NEGATIVE = {("optimizer", "stdev_learning_rate"), ("simulation", "perturbation")}
@@ -130,12 +140,7 @@ def preset_text(name: str) -> str:
 
 
 def read_toml(path: str | Path) -> dict:
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as error:
-        raise UserError(f"{path}: cannot read the config file ({error.strerror or error})") from None
-    return parse_toml(text, str(path))
+    return parse_toml(read_user_text(path, "config file"), str(path))
 
 
 def parse_toml(text: str, source: str) -> dict:
@@ -149,6 +154,11 @@ def merge(base: dict, override: dict, source: str) -> dict:
     """``base`` with each section's keys replaced by ``override``'s (sections are tables)."""
     result = copy.deepcopy(base)
     for section, values in override.items():
+        if section not in SECTIONS and not isinstance(values, dict):
+            home = next((name for name, kind in _SECTION_TYPES.items() if section in {f.name for f in fields(kind)}),
+                        None)
+            hint = f"put it under [{home}]" if home else f"settings go in the sections {', '.join(SECTIONS)}"
+            raise UserError(f"{source}: {section} is outside any section: {hint}")
         if section not in SECTIONS:
             raise UserError(f"{source}: unknown section [{section}] (known: {', '.join(SECTIONS)})")
         if not isinstance(values, dict):
@@ -185,7 +195,7 @@ def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool
         known = {f.name: f for f in fields(kind)}
         for key in values:
             if key not in known:
-                raise UserError(f"unknown setting [{section}] {key} (known: {', '.join(known)})")
+                raise UserError(f"{source}: unknown setting [{section}] {key} (known: {', '.join(known)})")
         checked = {}
         for key, value in values.items():
             checked[key] = _checked_value(section, key, value, type(getattr(kind(), key)))
@@ -230,6 +240,9 @@ def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool
     if optimizer.algorithm == "pgpe" and optimizer.symmetric and config.run.popsize % 2:
         raise UserError(f"[run] popsize must be even with symmetric sampling ([optimizer] symmetric = true), "
                         f"got {config.run.popsize}")
+    if config.run.actors == 1:
+        raise UserError("[run] actors must be 0 (no Ray) or at least 2 (Ray actors, each a slice of the population), "
+                        "got 1")
     if config.run.actors > config.run.popsize:
         raise UserError(f"[run] actors ({config.run.actors}) must not exceed popsize ({config.run.popsize}): "
                         "each actor evaluates a slice of the population")
@@ -238,14 +251,21 @@ def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool
                         f"(known: {', '.join(INTEGRATORS)})")
     if config.simulation.timestep > MAX_TIMESTEP:
         raise UserError(f"[simulation] timestep must be at most {MAX_TIMESTEP} s, got {config.simulation.timestep!r}")
-    if config.simulation.steps < 1:
-        raise UserError(f"[simulation] seconds is shorter than one physics step, got {config.simulation.seconds!r}")
+    if config.simulation.perturbation > MAX_PERTURBATION:
+        raise UserError(f"[simulation] perturbation must be at most {MAX_PERTURBATION} rad (a micro-perturbation), "
+                        f"got {config.simulation.perturbation!r}")
+    simulation = config.simulation
+    check_episode(simulation.seconds, simulation.control_period, "[simulation] seconds", timestep=simulation.timestep)
     if config.fitness.repeats > 1 and config.simulation.perturbation == 0:
         raise UserError(f"[fitness] repeats = {config.fitness.repeats} needs [simulation] perturbation > 0: "
                         "unperturbed episodes repeat exactly")
     if config.fitness.movement_warmup >= config.simulation.num_controls - 1:
         raise UserError(f"[fitness] movement_warmup ({config.fitness.movement_warmup}) must be below the episode's "
                         f"{config.simulation.num_controls} control steps minus 1")
+    if resolve_bodies:  # a recorded run read elsewhere may lack its body files; checked when it runs
+        check_batch(config.run.popsize * config.fitness.repeats, simulation.num_controls,
+                    [body.num_hinges for body in config.bodies()], copies=2 if simulation.perturbation else 1,
+                    what="episodes ([run] popsize × [fitness] repeats)")
     return config
 
 
@@ -263,6 +283,9 @@ def _checked_value(section: str, key: str, value: Any, kind: type) -> Any:
             raise UserError(f"{where} must be at least {least}, got {value}")
         if key == "seed" and value > _MAX_SEED:
             raise UserError(f"{where} must be below 2**63, got {value}")
+        most = _MOST.get((section, key))
+        if most is not None and value > most:
+            raise UserError(f"{where} must be at most {most}, got {value}")
         return value
     if kind is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):

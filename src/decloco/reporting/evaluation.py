@@ -25,6 +25,7 @@ from decloco.bodies.sets import body_names
 from decloco.controllers import Controller
 from decloco.errors import UserError
 from decloco.fitness import FITNESS_TERMS, FitnessConfig, evaluate
+from decloco.limits import check_batch
 from decloco.reporting.statistics import GroupComparison, compare_groups, generalisation_ratio
 from decloco.simulation import SimulationConfig, make_engine
 from decloco.simulation.perturbation import episode_perturbations
@@ -173,9 +174,9 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
             f"{controller.name} takes {controller.num_params} parameters, the solution has {params.shape[1]}"
         )
     if repeats < 1:
-        raise UserError(f"--repeats must be at least 1, got {repeats}")
+        raise UserError(f"repeats must be at least 1, got {repeats}")
     if noise is not None and not (noise >= 0 and math.isfinite(noise)):
-        raise UserError(f"--noise must be a finite σ >= 0, got {noise}")
+        raise UserError(f"noise must be a finite σ >= 0, got {noise}")
     if perturb is not None and not (perturb >= 0 and math.isfinite(perturb)):
         raise UserError(f"the perturbation must be a finite σ >= 0, got {perturb}")
     if noise is not None and perturb:
@@ -183,6 +184,8 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
     perturb = perturb or None
     if not bodies:
         raise UserError("no bodies to evaluate")
+    check_batch(len(params) * repeats, simulation.num_controls, [body.num_hinges for body in bodies],
+                copies=1 if noise is None and perturb is None else 2)
     solutions = len(params)
     robots = [build_model(body, **simulation.model_options()) for body in bodies]
     options = {}

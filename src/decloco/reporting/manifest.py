@@ -19,16 +19,19 @@ Reading checks every key and every run directory before anything is simulated.
 
 from __future__ import annotations
 
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from decloco.errors import UserError
 from decloco.reporting.runs import Run, load_run
+from decloco.userfiles import read_user_text
 
 ROLES = ("shipped", "baseline", "specialist", "calibration")
 TOP_KEYS = ("title", "machine", "goal", "paper", "group")
 GROUP_KEYS = ("name", "role", "label", "runs", "note")
+PLAIN_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]*")
 
 
 @dataclass(frozen=True)
@@ -54,10 +57,11 @@ class Manifest:
 def read_manifest(path: str | Path) -> Manifest:
     """The checked manifest at ``path`` with every run directory loaded; UserError names the problem."""
     path = Path(path)
+    if not path.exists():
+        raise UserError(f"{path}: no such study manifest")
+    text = read_user_text(path, "study manifest")
     try:
-        document = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise UserError(f"{path}: no such study manifest") from None
+        document = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise UserError(f"{path}: not valid TOML ({error})") from None
     unknown = set(document) - set(TOP_KEYS)
@@ -71,6 +75,8 @@ def read_manifest(path: str | Path) -> Manifest:
         groups.append(_group(entry, f"{path}: group {index}", path.parent, {group.name for group in groups}))
     names = [group.name for group in groups]
     goal = document.get("goal", "decloco")
+    if "goal" not in document and goal not in names:
+        raise UserError(f"{path}: no goal = \"GROUP\": name the shipped group the goal is checked on")
     if goal not in names:
         raise UserError(f"{path}: goal {goal!r} is not the name of a group")
     paper = document.get("paper")
@@ -89,11 +95,18 @@ def _group(entry, where: str, folder: Path, taken: set[str]) -> GroupEntry:
     name, role = entry.get("name"), entry.get("role", "calibration")
     if not isinstance(name, str) or not name or name in taken:
         raise UserError(f"{where}: needs a unique name, got {name!r}")
+    if not PLAIN_NAME.fullmatch(name):  # it names files: models/NAME.json, results/displacement_NAME.png
+        raise UserError(f"{where}: name {name!r} must be a plain file name (letters, digits, '.', '_', '-', "
+                        "not starting with '.')")
     if role not in ROLES:
         raise UserError(f"{where} ({name}): role must be one of {', '.join(ROLES)}, got {role!r}")
     runs = entry.get("runs")
     if not isinstance(runs, list) or not runs or not all(isinstance(run, str) for run in runs):
         raise UserError(f"{where} ({name}): runs must be a non-empty list of run directories")
+    places = [(folder / run).resolve() for run in runs]
+    twice = next((run for index, run in enumerate(runs) if places[index] in places[:index]), None)
+    if twice is not None:
+        raise UserError(f"{where} ({name}): lists the run {twice!r} twice")
     loaded = tuple(load_run(folder / run) for run in runs)
     controllers = {run.controller_name for run in loaded}
     if len(controllers) > 1:

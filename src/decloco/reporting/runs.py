@@ -25,6 +25,7 @@ from decloco.evolution.config import config_from_dict, read_toml
 from decloco.evolution.rundir import BEST_FILE, CONFIG_FILE, CSV_FILE, SUMMARY_COLUMNS
 from decloco.fitness import FitnessConfig
 from decloco.simulation import SimulationConfig
+from decloco.userfiles import read_user_text
 
 REQUIRED_COLUMNS = SUMMARY_COLUMNS[:6]  # generation … best_ever: what every figure and table reads
 
@@ -95,12 +96,9 @@ def load_run(path: str | Path) -> Run:
 def read_generations(path: str | Path) -> dict[str, np.ndarray]:
     """Every column of a generations.csv as float arrays ('generation' as int); at least one row."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise UserError(f"{path.parent}: not a run directory (no {path.name})") from None
-    except OSError as error:
-        raise UserError(f"{path}: cannot read ({error.strerror or error})") from None
+    if not path.exists() and not path.is_symlink():
+        raise UserError(f"{path.parent}: not a run directory (no {path.name})")
+    text = read_user_text(path, "generations log")
     reader = csv.reader(text.splitlines())
     header = next(reader, None)
     if not header:
@@ -109,7 +107,7 @@ def read_generations(path: str | Path) -> dict[str, np.ndarray]:
     missing = [name for name in REQUIRED_COLUMNS if name not in header]
     if missing:
         raise UserError(f"{path}: not a generations log (missing column {', '.join(missing)})")
-    rows = []
+    rows, row_lines = [], []
     for line, row in enumerate(reader, start=2):
         if not row or all(not cell.strip() for cell in row):
             continue
@@ -122,10 +120,15 @@ def read_generations(path: str | Path) -> dict[str, np.ndarray]:
             except ValueError:
                 raise UserError(f"{path}: line {line}, column {name}: not a number ({cell!r})") from None
         rows.append(values)
+        row_lines.append(line)
     if not rows:
         raise UserError(f"{path}: no generations logged yet")
     table = np.array(rows, dtype=np.float64)
     columns = {name: table[:, index] for index, name in enumerate(header)}
+    for name in REQUIRED_COLUMNS:
+        if not np.all(np.isfinite(columns[name])):
+            line = row_lines[int(np.argmax(~np.isfinite(columns[name])))]
+            raise UserError(f"{path}: line {line}, column {name}: must be a finite number")
     generation = columns["generation"]
     if not np.all(np.isfinite(generation)) or np.any(generation != np.round(generation)):
         raise UserError(f"{path}: column generation must hold whole numbers")

@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import ctypes.util
 import importlib
+import logging
 import os
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -37,6 +37,7 @@ import imageio_ffmpeg  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
+from decloco.atomic import atomic_output  # noqa: E402
 from decloco.bodies import Body, build_model  # noqa: E402
 from decloco.bodies.mjcf import RobotModel  # noqa: E402
 from decloco.controllers import Controller  # noqa: E402
@@ -142,11 +143,11 @@ def render_video(controller: Controller, params: np.ndarray, body: Body, output:
         raise UserError(f"{output}: the video must be a {' or '.join(FORMATS)} file")
     width, height = size
     if width < 16 or height < 16:
-        raise UserError(f"--size {width}x{height}: at least 16x16 pixels")
+        raise UserError(f"frame size {width}x{height}: at least 16x16 pixels")
     if suffix == ".mp4" and (width % 2 or height % 2):
-        raise UserError(f"--size {width}x{height}: MP4 (H.264) needs an even width and height")
+        raise UserError(f"frame size {width}x{height}: MP4 (H.264) needs an even width and height")
     if not (fps > 0 and np.isfinite(fps)):
-        raise UserError(f"--fps must be a positive number, got {fps}")
+        raise UserError(f"frames per second must be a positive number, got {fps}")
     robot = build_model(body, **simulation.model_options())
     episode = record_episode(controller, params, robot, simulation, threads=threads)
     count = frame_count(simulation.seconds, fps)
@@ -163,30 +164,23 @@ def render_video(controller: Controller, params: np.ndarray, body: Body, output:
 
 def _write_atomically(output: Path, frames: Iterator[np.ndarray], fps: float, size: tuple[int, int]) -> None:
     """Encode into a temporary file beside ``output``, then rename: never half a video."""
-    output.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=output.parent, prefix=f".{output.name}.", suffix=output.suffix)
-    os.close(handle)
-    try:
+    with atomic_output(output) as temporary:
         if output.suffix.lower() == ".gif":
-            iio.imwrite(temporary, np.stack(list(frames)), extension=".gif", duration=1000.0 / fps, loop=0)
+            iio.imwrite(str(temporary), np.stack(list(frames)), extension=".gif", duration=1000.0 / fps, loop=0)
         else:
             writer = imageio_ffmpeg.write_frames(
-                temporary, size, fps=fps, codec="libx264", pix_fmt_in="rgb24", pix_fmt_out="yuv420p",
+                str(temporary), size, fps=fps, codec="libx264", pix_fmt_in="rgb24", pix_fmt_out="yuv420p",
                 quality=8, macro_block_size=1, ffmpeg_log_level="error",
             )
             writer.send(None)
             try:
                 for frame in frames:
                     writer.send(np.ascontiguousarray(frame))
-            finally:
+            except BaseException:  # stopped (e.g. SIGTERM): its warnings about the abandoned video are noise
+                logging.getLogger("imageio_ffmpeg").setLevel(logging.ERROR)
                 writer.close()
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(temporary, 0o666 & ~umask)  # mkstemp makes it private; a video is an ordinary file
-        os.replace(temporary, output)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+                raise
+            writer.close()
 
 
 def _open_gl_context(width: int, height: int):
