@@ -1,0 +1,296 @@
+"""The engine on MuJoCo Warp: every episode of a body as one world of a batched Warp model.
+
+Same interface and the same episode as ``Engine`` (see engine.py): control every
+``control_period`` physics steps from step 0, each hinge fed its own and its neighbours'
+``xbody`` poses relative to the core's start (quaternion in [x, y, z, w] order), targets
+(plus optional noise) clipped to ±HINGE_RANGE and held for the period, a world whose state
+goes non-finite reset to rest and marked diverged. The physics is MuJoCo Warp's: float32 and
+its own contact and solver kernels, so trajectories agree with the C engine only for the
+first control periods; over 6 s only their distributions can agree (benchmarks/RESULTS.md).
+
+Everything in the control loop stays on the device: the observation, the controller (torch
+on the same device, sharing Warp's memory without copies) and the divergence check. The host
+reads the targets and the core's end once per episode, for the fitness. On a CUDA device the
+physics steps of one control period run as one captured CUDA graph.
+
+MuJoCo Warp is an optional install (``pip install 'decloco[warp]'``); this module imports
+without it and says so in one line when the engine is made.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+
+from decloco.bodies.geometry import HINGE_RANGE
+from decloco.bodies.mjcf import CORE_SENSOR_SIZE, HINGE_SENSOR_SIZE, RobotModel
+from decloco.controllers.networks import Controller
+from decloco.errors import UserError
+from decloco.simulation.engine import BodyEpisodes, SimulationConfig
+
+DEVICES = ("cuda", "cpu")
+# MuJoCo resets a state whose entries pass this (mjMAXVAL); Warp does not, so we check.
+MAX_VALUE = 1e10
+CONTACTS_PER_GEOM = 4  # a box resting on the floor touches it at up to 4 corners
+
+
+def _import_warp():
+    """(warp, mujoco_warp), or one line saying how to install them."""
+    try:
+        import mujoco_warp
+        import warp
+    except ImportError as error:
+        raise UserError(
+            f"the warp backend needs MuJoCo Warp ({error.name} is not installed): "
+            "pip install 'decloco[warp]'"
+        ) from None
+    warp.config.log_level = warp.LOG_WARNING  # no line per compiled kernel module
+    return warp, mujoco_warp
+
+
+class WarpEngine:
+    """Runs batches of closed-loop episodes on MuJoCo Warp, one batched model per robot.
+
+    ``device`` is ``"cuda"`` (the first GPU, the point of this backend) or ``"cpu"`` (Warp's
+    CPU device: the same kernels compiled for the host, for tests; slow). ``threads`` is
+    accepted for the same signature as ``Engine`` and unused: Warp runs its CPU kernels on
+    one thread. The first run on a device compiles Warp's kernels (about 30 s on the CPU
+    device, cached on disk afterwards)::
+
+        with WarpEngine(robots, config=config, device="cuda") as engine:
+            results = engine.run(controller, params)   # one BodyEpisodes per robot
+    """
+
+    def __init__(self, robots: Sequence[RobotModel], *, config: SimulationConfig = SimulationConfig(),
+                 threads: int | None = None, device: str = "cuda"):
+        self._wp, self._mjw = _import_warp()
+        if device not in DEVICES:
+            raise UserError(f"warp device must be one of {', '.join(DEVICES)}, got {device!r}")
+        self._wp.init()
+        if device == "cuda" and not self._wp.is_cuda_available():
+            raise UserError("the warp backend was asked for a GPU but Warp sees no CUDA device (use device 'cpu' "
+                            "for Warp's slow CPU device, or the mujoco backend)")
+        self.robots = list(robots)
+        self.config = config
+        self.threads = threads
+        self.device = self._wp.get_device("cuda:0" if device == "cuda" else "cpu")
+        self._torch_device = self._wp.device_to_torch(self.device)
+        self._bodies = [_WarpBody(self, robot) for robot in self.robots]
+
+    def __enter__(self) -> "WarpEngine":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Free the device memory of every body's batch."""
+        self._bodies = []
+
+    def run(self, controller: Controller, params: np.ndarray, *, record_states: bool = False,
+            initial_states: Sequence[np.ndarray] | None = None,
+            target_noise: Sequence[np.ndarray] | None = None) -> list[BodyEpisodes]:
+        """Simulate every row of ``params`` (episodes x controller.num_params) on every robot.
+
+        initial_states: per robot, (episodes x nstate) start states instead of rest.
+        target_noise: per robot, (episodes x num_controls x hinges) added to targets before clipping.
+        """
+        if not self._bodies and self.robots:
+            raise RuntimeError("this WarpEngine is closed")
+        params = np.atleast_2d(np.asarray(params, dtype=np.float64))
+        policy = _TorchController(controller, params, self.config.num_controls, self._torch_device)
+        with self._wp.ScopedDevice(self.device), self._on_stream():
+            return [
+                body.run(
+                    policy, len(params), record_states,
+                    None if initial_states is None else initial_states[index],
+                    None if target_noise is None else target_noise[index],
+                )
+                for index, body in enumerate(self._bodies)
+            ]
+
+    def _on_stream(self):
+        """Make torch work on Warp's stream, so both see each other's results in order."""
+        if not self.device.is_cuda:
+            return contextlib.nullcontext()
+        return torch.cuda.stream(self._wp.stream_to_torch(self._wp.get_stream(self.device)))
+
+
+class _TorchController:
+    """networks.py's controller math in torch on the engine's device (float32).
+
+    ``Controller.prepare`` (float64, on the host, once per run) splits the parameters and
+    computes the SCNs' input-independent Fourier term for every control step; the
+    per-step, input-dependent part runs here on the device.
+    """
+
+    def __init__(self, controller: Controller, params: np.ndarray, num_controls: int, device: torch.device):
+        if controller.name not in ("decloco", "scn0", "mlp4"):
+            raise ValueError(f"no device version of controller {controller.name!r}")
+        self.controller = controller
+        prepared = controller.prepare(params, num_controls)
+        self.prepared = {key: torch.as_tensor(value, dtype=torch.float32, device=device)
+                         for key, value in prepared.items()}
+
+    def targets(self, x: torch.Tensor, t: int) -> torch.Tensor:
+        """Joint targets (episodes x hinges) at control step ``t`` for inputs ``x`` (E x hinges x input_size)."""
+        p = self.prepared
+        if self.controller.name == "mlp4":
+            hidden = torch.tanh(x @ p["W1"] + p["b1"])
+            raw = torch.tanh((hidden @ p["w2"])[..., 0] + p["b2"]) * HINGE_RANGE
+        else:
+            raw = (x @ p["w"])[..., 0] + p["b"] + p["fourier"][:, t : t + 1]
+        return raw.clamp(-HINGE_RANGE, HINGE_RANGE)
+
+
+class _WarpBody:
+    """One robot on the device: its Warp model, and a batch of worlds sized to the last run."""
+
+    def __init__(self, engine: WarpEngine, robot: RobotModel):
+        wp, mjw = engine._wp, engine._mjw
+        self.engine, self.robot = engine, robot
+        model = robot.model
+        if model.na or 1 + model.nq + model.nv != robot.initial_state().size:
+            raise ValueError(f"{robot.body.name}: the warp engine expects a state of [time, qpos, qvel]")
+        with wp.ScopedDevice(engine.device):
+            self.model = mjw.put_model(model)
+        self.model.opt.warn_overflow = 0  # overflows are read per world below, not printed
+        self.model.opt.deterministic = int(mjw.DeterminismType.ALL)
+        torch_device = engine._torch_device
+        self.nconmax = CONTACTS_PER_GEOM * model.ngeom
+        self.njmax = 4 * self.nconmax + model.njnt  # pyramidal friction: 4 rows per contact, + limits
+        self._inputs: dict[int, torch.Tensor] = {}  # per neighbour count: (hinges x 1 + neighbours)
+        rest = robot.initial_state()
+        self._rest_qpos = torch.as_tensor(rest[1 : 1 + model.nq], dtype=torch.float32, device=torch_device)
+        self._rest_sensors = None  # set from the first batch's forward pass at rest
+        self._worlds = 0
+        self._data = None
+        self._graphs: dict[int, object] = {}
+
+    def _inputs_for(self, neighbours: int) -> torch.Tensor:
+        if neighbours not in self._inputs:
+            hinges = self.robot.num_hinges
+            index = np.concatenate([np.arange(hinges)[:, None], self.robot.body.hinge_neighbours(neighbours)], axis=1)
+            self._inputs[neighbours] = torch.as_tensor(index, dtype=torch.long, device=self.engine._torch_device)
+        return self._inputs[neighbours]
+
+    def _batch(self, worlds: int):
+        """The Warp data for ``worlds`` worlds (made again only when the count changes)."""
+        if worlds != self._worlds:
+            wp, mjw = self.engine._wp, self.engine._mjw
+            with wp.ScopedDevice(self.engine.device):
+                self._data = mjw.make_data(self.robot.model, nworld=worlds, nconmax=self.nconmax, njmax=self.njmax)
+            self._worlds = worlds
+            self._graphs = {}
+        return self._data
+
+    def _advance(self, data, nstep: int) -> None:
+        """``nstep`` physics steps of every world: a captured CUDA graph on a GPU."""
+        wp, mjw = self.engine._wp, self.engine._mjw
+        if not self.engine.device.is_cuda:
+            for _ in range(nstep):
+                mjw.step(self.model, data)
+            return
+        if nstep not in self._graphs:
+            with wp.ScopedCapture(device=self.engine.device) as capture:
+                for _ in range(nstep):
+                    mjw.step(self.model, data)
+            self._graphs[nstep] = capture.graph
+        wp.capture_launch(self._graphs[nstep])
+
+    def run(self, policy: _TorchController, episodes: int, record_states: bool, start, noise) -> BodyEpisodes:
+        wp, mjw = self.engine._wp, self.engine._mjw
+        config, robot, model = self.engine.config, self.robot, self.robot.model
+        hinges, period, controls = robot.num_hinges, config.control_period, config.num_controls
+        device = self.engine._torch_device
+        data = self._batch(episodes)
+
+        # Every world from rest, or from the given states, with the solver's warmstart at zero.
+        mjw.reset_data(self.model, data)
+        if start is None:
+            start = np.tile(robot.initial_state(), (episodes, 1))
+        start = np.asarray(start, dtype=np.float64)
+        qpos, qvel = wp.to_torch(data.qpos), wp.to_torch(data.qvel)
+        time, ctrl, sensordata = wp.to_torch(data.time), wp.to_torch(data.ctrl), wp.to_torch(data.sensordata)
+        qpos.copy_(torch.as_tensor(start[:, 1 : 1 + model.nq], dtype=torch.float32))
+        qvel.copy_(torch.as_tensor(start[:, 1 + model.nq :], dtype=torch.float32))
+        time.copy_(torch.as_tensor(start[:, 0], dtype=torch.float32))
+        mjw.forward(self.model, data)  # sensor readings at the start states
+        if self._rest_sensors is None:
+            self._rest_sensors = self._sensors_at_rest()
+        core_start = qpos[:, 0:3].clone()
+        inputs = self._inputs_for(policy.controller.neighbours)
+        noise = None if noise is None else torch.as_tensor(noise, dtype=torch.float32, device=device)
+
+        targets = torch.empty((episodes, controls, hinges), dtype=torch.float32, device=device)
+        diverged = torch.zeros(episodes, dtype=torch.bool, device=device)
+        broken = torch.zeros(episodes, dtype=torch.bool, device=device)
+        broken_wp = wp.from_torch(broken)
+        states = [] if record_states else None
+        sensors = sensordata
+        done = 0
+        for step in range(controls):
+            nstep = min(period, config.steps - done)
+            action = policy.targets(_observe(sensors, core_start, hinges)[:, inputs].reshape(episodes, hinges, -1), step)
+            if noise is not None:
+                action = (action + noise[:, step]).clamp(-HINGE_RANGE, HINGE_RANGE)
+            bad = ~torch.isfinite(action).all(dim=1)
+            diverged |= bad
+            action = torch.where(bad[:, None], 0.0, action)
+            targets[:, step] = action
+            ctrl.copy_(action)
+            if states is not None:
+                states.append(torch.cat([time[:, None], qpos, qvel], dim=1).cpu())
+            self._advance(data, nstep)
+            done += nstep
+            broken.copy_(self._broken(data, qpos, qvel))
+            diverged |= broken
+            # A broken world restarts at rest (MuJoCo's reset) so it cannot poison the batch.
+            mjw.reset_data(self.model, data, reset=broken_wp)
+            sensors = torch.where(broken[:, None], self._rest_sensors, sensordata)
+        if states is not None:
+            states.append(torch.cat([time[:, None], qpos, qvel], dim=1).cpu())
+        self._check_contact_slots(data)  # sticky flags: once per episode is enough
+        diverged_host = diverged.cpu().numpy()
+        core_start_host = start[:, 1:4].copy()
+        core_end = qpos[:, 0:3].to(torch.float64).cpu().numpy()
+        core_end[diverged_host] = core_start_host[diverged_host]
+        return BodyEpisodes(
+            robot.body.name, targets.to(torch.float64).cpu().numpy(), core_start_host, core_end, diverged_host,
+            None if states is None else torch.stack(states, dim=1).to(torch.float64).numpy(),
+        )
+
+    def _broken(self, data, qpos: torch.Tensor, qvel: torch.Tensor) -> torch.Tensor:
+        """(worlds,) True where the state is non-finite or huge, or the constraint rows overflowed."""
+        wp, mjw = self.engine._wp, self.engine._mjw
+        state = torch.cat([qpos, qvel], dim=1)
+        bad = ~(torch.isfinite(state) & (state.abs() < MAX_VALUE)).all(dim=1)
+        overflow = wp.to_torch(data.overflow)
+        return bad | ((overflow & int(mjw.OverflowType.NEFC)) != 0)
+
+    def _check_contact_slots(self, data) -> None:
+        """Contact slots are shared by all worlds: running out corrupts them all, so say so."""
+        mjw = self.engine._mjw
+        lost = int(mjw.OverflowType.BROADPHASE | mjw.OverflowType.NARROWPHASE)
+        if ((self.engine._wp.to_torch(data.overflow) & lost) != 0).any():
+            raise RuntimeError(f"{self.robot.body.name}: MuJoCo Warp ran out of contact slots "
+                               f"({self.nconmax} per world); the engine sizes them too small")
+
+    def _sensors_at_rest(self) -> torch.Tensor:
+        """(nsensordata,) readings at rest, from a one-world forward pass."""
+        wp, mjw = self.engine._wp, self.engine._mjw
+        with wp.ScopedDevice(self.engine.device):
+            rest = mjw.make_data(self.robot.model, nworld=1, nconmax=self.nconmax, njmax=self.njmax)
+            mjw.forward(self.model, rest)
+        return wp.to_torch(rest.sensordata)[0].clone()
+
+
+def _observe(sensors: torch.Tensor, core_start: torch.Tensor, hinges: int) -> torch.Tensor:
+    """(episodes x hinges x 7): each moved body's position relative to its episode's core
+    start and its quaternion in [x, y, z, w] order (engine.py's ``_observe``)."""
+    raw = sensors[:, CORE_SENSOR_SIZE:].reshape(len(sensors), hinges, HINGE_SENSOR_SIZE)
+    position = raw[..., 0:3] - core_start[:, None, :]
+    return torch.cat([position, raw[..., 4:7], raw[..., 3:4]], dim=2)

@@ -1,0 +1,126 @@
+"""The MuJoCo Warp engine on Warp's CPU device: the C engine's episode, float32 physics.
+
+Warp's first step compiles its kernels (about 30 s, cached on disk afterwards); every test
+here shares a few worlds of 3 control periods so the file stays within a minute or so.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco_warp", reason="the warp extra is not installed (pip install -e '.[warp]')")
+import torch  # noqa: E402
+import warp  # noqa: E402
+
+from decloco.bodies import build_model, standard_body  # noqa: E402
+from decloco.controllers import make_controller  # noqa: E402
+from decloco.errors import UserError  # noqa: E402
+from decloco.fitness import FITNESS_FLOOR, evaluate  # noqa: E402
+from decloco.simulation import Engine, SimulationConfig  # noqa: E402
+from decloco.simulation.warp_engine import WarpEngine, _TorchController  # noqa: E402
+
+PERIODS = SimulationConfig(seconds=0.051)  # 3 control periods of 17 steps
+WORLDS = 3
+
+
+@pytest.fixture(scope="module")
+def spider():
+    return build_model(standard_body("spider"))
+
+
+@pytest.fixture(scope="module")
+def warp_engine(spider):
+    with WarpEngine([spider], config=PERIODS, device="cpu") as engine:
+        yield engine
+
+
+def random_params(controller, rows, seed=0, scale=0.5):
+    return np.random.default_rng(seed).uniform(-scale, scale, (rows, controller.num_params))
+
+
+@pytest.mark.parametrize("name", ["decloco", "scn0", "mlp4"])
+def test_device_controller_equals_the_numpy_controller(name):
+    controller = make_controller(name)
+    params = random_params(controller, 4, scale=1.0)
+    x = np.random.default_rng(1).normal(size=(4, 6, controller.input_size))
+    on_device = _TorchController(controller, params, 10, "cpu")
+    for t in (0, 9):
+        expected = controller.targets(controller.prepare(params, 10), x, t)
+        got = on_device.targets(torch.as_tensor(x, dtype=torch.float32), t).numpy()
+        np.testing.assert_allclose(got, expected, atol=2e-6)
+
+
+@pytest.mark.parametrize("name", ["decloco", "mlp4"])
+def test_without_contacts_the_episode_equals_the_c_engine_to_float32(name):
+    """Floating in space (no gravity, no contacts) the two physics agree to float32 rounding:
+    what is left to differ is the observation, controller and timing, and they do not."""
+    floating = build_model(standard_body("spider"))
+    floating.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    floating.model.opt.gravity[:] = 0.0
+    controller = make_controller(name)
+    params = random_params(controller, 2)
+    with Engine([floating], config=PERIODS, threads=1) as engine:
+        (c,) = engine.run(controller, params, record_states=True)
+    with WarpEngine([floating], config=PERIODS, device="cpu") as engine:
+        (w,) = engine.run(controller, params, record_states=True)
+    np.testing.assert_allclose(w.targets, c.targets, atol=2e-5)
+    np.testing.assert_allclose(w.states, c.states, atol=5e-5)
+
+
+def test_first_control_periods_match_the_c_engine(spider, warp_engine):
+    """With contacts Warp's own collision pipeline (fewer box-floor contact points) makes the
+    two drift apart from the first step; over three periods by well under a millimetre."""
+    controller = make_controller("decloco")
+    params = random_params(controller, WORLDS)
+    with Engine([spider], config=PERIODS, threads=1) as engine:
+        (c,) = engine.run(controller, params, record_states=True)
+    (w,) = warp_engine.run(controller, params, record_states=True)
+    np.testing.assert_allclose(w.targets[:, 0], c.targets[:, 0], atol=1e-6)  # same start, same sensors
+    np.testing.assert_allclose(w.targets, c.targets, atol=5e-3)
+    np.testing.assert_allclose(w.states[:, :, 1:4], c.states[:, :, 1:4], atol=1e-3)  # core position
+    np.testing.assert_allclose(w.states[:, :, 4:8], c.states[:, :, 4:8], atol=5e-3)  # core quaternion
+    np.testing.assert_allclose(w.core_end, c.core_end, atol=1e-3)
+    np.testing.assert_array_equal(w.core_start, c.core_start)
+    assert not w.diverged.any()
+    assert w.states.shape == c.states.shape and w.targets.shape == (WORLDS, PERIODS.num_controls, 8)
+
+
+def test_a_diverging_world_gets_the_floor_without_poisoning_the_others(spider, warp_engine):
+    controller = make_controller("decloco")
+    params = random_params(controller, WORLDS, seed=2)
+    rest = np.tile(spider.initial_state(), (WORLDS, 1))
+    absurd = rest.copy()
+    absurd[1, 1 + spider.model.nq :] = 1e12  # a world thrown at 1e12 m/s and rad/s
+    result = evaluate(warp_engine, controller, params, initial_states=[absurd])
+    terms = result.bodies["spider"]
+    assert terms["diverged"].tolist() == [False, True, False]
+    assert terms["fitness"][1] == FITNESS_FLOOR
+    assert np.all(terms["fitness"][[0, 2]] > FITNESS_FLOOR)
+    (alone,) = warp_engine.run(controller, params, initial_states=[rest])
+    (mixed,) = warp_engine.run(controller, params, initial_states=[absurd])
+    np.testing.assert_array_equal(mixed.targets[[0, 2]], alone.targets[[0, 2]])
+    np.testing.assert_array_equal(mixed.core_end[[0, 2]], alone.core_end[[0, 2]])
+    assert mixed.displacement_x[1] == 0.0
+
+
+def test_runs_are_deterministic_on_a_device(spider, warp_engine):
+    controller = make_controller("mlp4")
+    params = random_params(controller, WORLDS, seed=4)
+    noise = [np.random.default_rng(5).normal(0, 0.1, (WORLDS, PERIODS.num_controls, 8))]
+    first, = warp_engine.run(controller, params, target_noise=noise)
+    second, = warp_engine.run(controller, params, target_noise=noise)
+    with WarpEngine([spider], config=PERIODS, device="cpu") as fresh:
+        third, = fresh.run(controller, params, target_noise=noise)
+    for other in (second, third):
+        np.testing.assert_array_equal(other.targets, first.targets)
+        np.testing.assert_array_equal(other.core_end, first.core_end)
+
+
+def test_device_choice_is_checked_in_one_line(spider):
+    with pytest.raises(UserError, match="warp device must be one of"):
+        WarpEngine([spider], device="tpu")
+    if not warp.is_cuda_available():
+        with pytest.raises(UserError, match="sees no CUDA device"):
+            WarpEngine([spider], device="cuda")
