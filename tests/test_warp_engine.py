@@ -6,6 +6,8 @@ here shares a few worlds of 3 control periods so the file stays within a minute 
 
 from __future__ import annotations
 
+import sys
+
 import mujoco
 import numpy as np
 import pytest
@@ -19,7 +21,8 @@ from decloco.controllers import make_controller  # noqa: E402
 from decloco.errors import UserError  # noqa: E402
 from decloco.fitness import FITNESS_FLOOR, evaluate  # noqa: E402
 from decloco.simulation import Engine, SimulationConfig  # noqa: E402
-from decloco.simulation.warp_engine import WarpEngine, _TorchController  # noqa: E402
+from decloco.simulation import WarpEngine  # noqa: E402
+from decloco.simulation.warp_engine import _TorchController  # noqa: E402
 
 PERIODS = SimulationConfig(seconds=0.051)  # 3 control periods of 17 steps
 WORLDS = 3
@@ -118,9 +121,12 @@ def test_runs_are_deterministic_on_a_device(spider, warp_engine):
         np.testing.assert_array_equal(other.core_end, first.core_end)
 
 
-def test_device_choice_is_checked_in_one_line(spider):
+def test_a_missing_install_or_device_is_one_line(spider, monkeypatch):
     with pytest.raises(UserError, match="warp device must be one of"):
         WarpEngine([spider], device="tpu")
     if not warp.is_cuda_available():
         with pytest.raises(UserError, match="sees no CUDA device"):
             WarpEngine([spider], device="cuda")
+    monkeypatch.setitem(sys.modules, "mujoco_warp", None)  # as if the extra were not installed
+    with pytest.raises(UserError, match=r"pip install 'decloco\[warp\]'"):
+        WarpEngine([spider], device="cpu")
