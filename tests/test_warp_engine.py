@@ -2,13 +2,14 @@
 
 Warp's first step compiles its kernels (about 30 s, cached on disk afterwards); every test
 here shares a few worlds of 3 control periods so the file stays within a minute or so.
+``DECLOCO_WARP_DEVICE=cuda`` runs the same tests on a GPU (benchmarks/gpu.sh).
 """
 
 from __future__ import annotations
 
+import os
 import sys
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -24,6 +25,7 @@ from decloco.simulation import Engine, SimulationConfig  # noqa: E402
 from decloco.simulation import WarpEngine  # noqa: E402
 from decloco.simulation.warp_engine import _TorchController  # noqa: E402
 
+DEVICE = os.environ.get("DECLOCO_WARP_DEVICE", "cpu")
 PERIODS = SimulationConfig(seconds=0.051)  # 3 control periods of 17 steps
 WORLDS = 3
 
@@ -35,7 +37,7 @@ def spider():
 
 @pytest.fixture(scope="module")
 def warp_engine(spider):
-    with WarpEngine([spider], config=PERIODS, device="cpu") as engine:
+    with WarpEngine([spider], config=PERIODS, device=DEVICE) as engine:
         yield engine
 
 
@@ -56,18 +58,16 @@ def test_device_controller_equals_the_numpy_controller(name):
 
 
 @pytest.mark.parametrize("name", ["decloco", "mlp4"])
-def test_without_contacts_the_episode_equals_the_c_engine_to_float32(name):
-    """Floating in space (no gravity, no contacts) the two physics agree to float32 rounding:
-    what is left to differ is the observation, controller and timing, and they do not."""
-    floating = build_model(standard_body("spider"))
-    floating.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
-    floating.model.opt.gravity[:] = 0.0
+def test_in_the_air_the_episode_equals_the_c_engine_to_float32(spider, warp_engine, name):
+    """Dropped from 1 m (no contact within the episode) the two physics agree to float32
+    rounding: what is left to differ is the observation, controller and timing, and they do not."""
     controller = make_controller(name)
     params = random_params(controller, 2)
-    with Engine([floating], config=PERIODS, threads=1) as engine:
-        (c,) = engine.run(controller, params, record_states=True)
-    with WarpEngine([floating], config=PERIODS, device="cpu") as engine:
-        (w,) = engine.run(controller, params, record_states=True)
+    start = np.tile(spider.initial_state(), (2, 1))
+    start[:, 3] += 1.0  # core z (state = [time, qpos...])
+    with Engine([spider], config=PERIODS, threads=1) as engine:
+        (c,) = engine.run(controller, params, record_states=True, initial_states=[start])
+    (w,) = warp_engine.run(controller, params, record_states=True, initial_states=[start])
     np.testing.assert_allclose(w.targets, c.targets, atol=2e-5)
     np.testing.assert_allclose(w.states, c.states, atol=5e-5)
 
@@ -114,7 +114,7 @@ def test_runs_are_deterministic_on_a_device(spider, warp_engine):
     noise = [np.random.default_rng(5).normal(0, 0.1, (WORLDS, PERIODS.num_controls, 8))]
     first, = warp_engine.run(controller, params, target_noise=noise)
     second, = warp_engine.run(controller, params, target_noise=noise)
-    with WarpEngine([spider], config=PERIODS, device="cpu") as fresh:
+    with WarpEngine([spider], config=PERIODS, device=DEVICE) as fresh:
         third, = fresh.run(controller, params, target_noise=noise)
     for other in (second, third):
         np.testing.assert_array_equal(other.targets, first.targets)
@@ -129,4 +129,4 @@ def test_a_missing_install_or_device_is_one_line(spider, monkeypatch):
             WarpEngine([spider], device="cuda")
     monkeypatch.setitem(sys.modules, "mujoco_warp", None)  # as if the extra were not installed
     with pytest.raises(UserError, match=r"pip install 'decloco\[warp\]'"):
-        WarpEngine([spider], device="cpu")
+        WarpEngine([spider], device=DEVICE)

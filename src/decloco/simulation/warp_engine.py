@@ -73,6 +73,8 @@ class WarpEngine:
         if device == "cuda" and not self._wp.is_cuda_available():
             raise UserError("the warp backend was asked for a GPU but Warp sees no CUDA device (use device 'cpu' "
                             "for Warp's slow CPU device, or the mujoco backend)")
+        if device == "cuda" and not torch.cuda.is_available():
+            raise UserError(f"the warp backend on a GPU needs a CUDA build of torch, this one is {torch.__version__}")
         self.robots = list(robots)
         self.config = config
         self.threads = threads
