@@ -7,6 +7,7 @@ here shares a few worlds of 3 control periods so the file stays within a minute 
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 
@@ -18,7 +19,7 @@ import torch  # noqa: E402
 import warp  # noqa: E402
 
 from decloco.bodies import build_model, standard_body  # noqa: E402
-from decloco.controllers import make_controller  # noqa: E402
+from decloco.controllers import Controller, make_controller  # noqa: E402
 from decloco.errors import UserError  # noqa: E402
 from decloco.fitness import FITNESS_FLOOR, evaluate  # noqa: E402
 from decloco.simulation import Engine, SimulationConfig  # noqa: E402
@@ -70,6 +71,34 @@ def test_in_the_air_the_episode_equals_the_c_engine_to_float32(spider, warp_engi
     (w,) = warp_engine.run(controller, params, record_states=True, initial_states=[start])
     np.testing.assert_allclose(w.targets, c.targets, atol=2e-5)
     np.testing.assert_allclose(w.states, c.states, atol=5e-5)
+
+
+@dataclasses.dataclass(frozen=True)
+class InputProbe(Controller):
+    """DecLoco that records its inputs at control step 0 (it runs on the host: a subclass)."""
+
+    seen: list = dataclasses.field(default_factory=list, compare=False)
+
+    def targets(self, prepared, x, t):
+        if t == 0:
+            self.seen.append(x.copy())
+        return super().targets(prepared, x, t)
+
+
+def test_a_controller_subclass_sees_what_it_sees_on_the_c_engine(spider, warp_engine):
+    """A hand-posed start (core moved, a hip turned): the same inputs, to float32, and the
+    subclass's own ``targets`` is the one called."""
+    state = spider.initial_state()
+    state[1:3] = [1.0, 2.0]  # core x, y
+    state[1 + 7] = 0.5  # hinge 0 angle
+    probe = InputProbe(name="decloco", neighbours=4)
+    params = random_params(probe, 1, seed=6)
+    with Engine([spider], config=PERIODS, threads=1) as engine:
+        (c,) = engine.run(probe, params, initial_states=[state[None]])
+    (w,) = warp_engine.run(probe, params, initial_states=[state[None]])
+    c_inputs, w_inputs = probe.seen
+    np.testing.assert_allclose(w_inputs, c_inputs, atol=1e-6)
+    np.testing.assert_allclose(w.targets[:, 0], c.targets[:, 0], atol=1e-6)
 
 
 def test_first_control_periods_match_the_c_engine(spider, warp_engine):

@@ -11,7 +11,9 @@ first control periods; over 6 s only their distributions can agree (benchmarks/R
 Everything in the control loop stays on the device: the observation, the controller (torch
 on the same device, sharing Warp's memory without copies) and the divergence check. The host
 reads the targets and the core's end once per episode, for the fitness. On a CUDA device the
-physics steps of one control period run as one captured CUDA graph.
+physics steps of one control period run as one captured CUDA graph. (A controller object
+other than networks.py's ``Controller``, such as the bench's sine gait or a test's probe,
+runs its own numpy ``targets`` on the host instead.)
 
 MuJoCo Warp is an optional install (``pip install 'decloco[warp]'``); this module imports
 without it and says so in one line when the engine is made.
@@ -103,7 +105,7 @@ class WarpEngine:
         if not self._bodies and self.robots:
             raise RuntimeError("this WarpEngine is closed")
         params = np.atleast_2d(np.asarray(params, dtype=np.float64))
-        policy = _TorchController(controller, params, self.config.num_controls, self._torch_device)
+        policy = _device_controller(controller, params, self.config.num_controls, self._torch_device)
         with self._wp.ScopedDevice(self.device), self._on_stream():
             return [
                 body.run(
@@ -121,6 +123,27 @@ class WarpEngine:
         return torch.cuda.stream(self._wp.stream_to_torch(self._wp.get_stream(self.device)))
 
 
+def _device_controller(controller, params: np.ndarray, num_controls: int, device: torch.device):
+    """The project's controllers run on the device; any other object with a controller's
+    duck type (a subclass that overrides ``targets``, the bench's sine gait) runs its own
+    ``targets`` on the host, at the cost of a copy each way per control step."""
+    if type(controller) is Controller:
+        return _TorchController(controller, params, num_controls, device)
+    return _HostController(controller, params, num_controls, device)
+
+
+class _HostController:
+    """A controller's own numpy ``targets``, fed from and returned to the device."""
+
+    def __init__(self, controller, params: np.ndarray, num_controls: int, device: torch.device):
+        self.controller, self.device = controller, device
+        self.prepared = controller.prepare(params, num_controls)
+
+    def targets(self, x: torch.Tensor, t: int) -> torch.Tensor:
+        action = self.controller.targets(self.prepared, x.to(torch.float64).cpu().numpy(), t)
+        return torch.as_tensor(action, dtype=torch.float32, device=self.device)
+
+
 class _TorchController:
     """networks.py's controller math in torch on the engine's device (float32).
 
@@ -130,8 +153,6 @@ class _TorchController:
     """
 
     def __init__(self, controller: Controller, params: np.ndarray, num_controls: int, device: torch.device):
-        if controller.name not in ("decloco", "scn0", "mlp4"):
-            raise ValueError(f"no device version of controller {controller.name!r}")
         self.controller = controller
         prepared = controller.prepare(params, num_controls)
         self.prepared = {key: torch.as_tensor(value, dtype=torch.float32, device=device)
@@ -161,13 +182,10 @@ class _WarpBody:
             self.model = mjw.put_model(model)
         self.model.opt.warn_overflow = 0  # overflows are read per world below, not printed
         self.model.opt.deterministic = int(mjw.DeterminismType.ALL)
-        torch_device = engine._torch_device
         self.nconmax = CONTACTS_PER_GEOM * model.ngeom
         self.njmax = 4 * self.nconmax + model.njnt  # pyramidal friction: 4 rows per contact, + limits
         self._inputs: dict[int, torch.Tensor] = {}  # per neighbour count: (hinges x 1 + neighbours)
-        rest = robot.initial_state()
-        self._rest_qpos = torch.as_tensor(rest[1 : 1 + model.nq], dtype=torch.float32, device=torch_device)
-        self._rest_sensors = None  # set from the first batch's forward pass at rest
+        self._rest_sensors = None  # readings at rest, for a world reset after diverging
         self._worlds = 0
         self._data = None
         self._graphs: dict[int, object] = {}
@@ -203,7 +221,8 @@ class _WarpBody:
             self._graphs[nstep] = capture.graph
         wp.capture_launch(self._graphs[nstep])
 
-    def run(self, policy: _TorchController, episodes: int, record_states: bool, start, noise) -> BodyEpisodes:
+    def run(self, policy: _TorchController | _HostController, episodes: int, record_states: bool,
+            start, noise) -> BodyEpisodes:
         wp, mjw = self.engine._wp, self.engine._mjw
         config, robot, model = self.engine.config, self.robot, self.robot.model
         hinges, period, controls = robot.num_hinges, config.control_period, config.num_controls
@@ -250,7 +269,7 @@ class _WarpBody:
             done += nstep
             broken.copy_(self._broken(data, qpos, qvel))
             diverged |= broken
-            # A broken world restarts at rest (MuJoCo's reset) so it cannot poison the batch.
+            # A broken world restarts at rest (qpos0, as MuJoCo resets) so it cannot poison the batch.
             mjw.reset_data(self.model, data, reset=broken_wp)
             sensors = torch.where(broken[:, None], self._rest_sensors, sensordata)
         if states is not None:
