@@ -8,6 +8,9 @@ Two measures (benchmarks/RESULTS.md, "MuJoCo Warp"):
   (a random initial yaw and N(0, σ) noise on every joint target, the same on both
   backends): the distribution of dx on each, and the rank correlation of the pairs.
 
+The yardstick for both is the C engine against itself started from the same states rounded
+to float32 (a change the size of Warp's rounding): how far chaos alone carries episodes apart.
+
 Contacts are chaotic: a float32 difference grows until single episodes no longer agree,
 so what should match over 6 s is the distribution. Warp's CPU device is slow (about 100 x
 the C engine's time); 16 episodes of 6 s take minutes there::
@@ -59,31 +62,38 @@ def main() -> None:
     tiled = np.repeat(np.atleast_2d(params), 1 + args.repeats, axis=0)
     run = {"initial_states": [states], "target_noise": [noise], "record_states": True}
 
+    rounded = {**run, "initial_states": [states.astype(np.float32).astype(np.float64)]}
     results, walls = {}, {}
-    for name, make in (("c", lambda: Engine([robot], config=config)),
-                       ("warp", lambda: WarpEngine([robot], config=config, device=args.device))):
+    for name, make, options in (
+        ("c", lambda: Engine([robot], config=config), run),
+        ("c_float32_start", lambda: Engine([robot], config=config), rounded),
+        ("warp", lambda: WarpEngine([robot], config=config, device=args.device), run),
+    ):
         start = time.perf_counter()
         with make() as engine:
-            (results[name],) = engine.run(controller, tiled, **run)
+            (results[name],) = engine.run(controller, tiled, **options)
         walls[name] = round(time.perf_counter() - start, 1)
 
-    c, w = results["c"], results["warp"]
+    c = results["c"]
     period_s = config.control_period * 1e-3
-    gap = np.linalg.norm(c.states[0, :, 1:4] - w.states[0, :, 1:4], axis=1)
-    marks = {f"{s:g}": float(gap[min(round(s / period_s), len(gap) - 1)]) for s in MARKS_S if s <= args.seconds}
-    dx_c, dx_w = c.displacement_x[1:], w.displacement_x[1:]
     quartiles = lambda dx: [round(float(q), 4) for q in np.percentile(dx, [25, 50, 75])]  # noqa: E731
-    report = {
-        "params": args.params.name, "body": args.body, "device": args.device, "seconds": args.seconds,
-        "wall_s": walls,
-        "deterministic": {"dx_c": float(c.displacement_x[0]), "dx_warp": float(w.displacement_x[0]),
-                          "core_path_gap_m_at_s": marks},
-        "perturbed": {"repeats": args.repeats, "noise": args.noise, "seed": args.seed,
-                      "dx_quartiles_c": quartiles(dx_c), "dx_quartiles_warp": quartiles(dx_w),
-                      "spearman_c_warp": round(spearman(dx_c, dx_w), 3),
-                      "diverged_c": int(c.diverged.sum()), "diverged_warp": int(w.diverged.sum()),
-                      "dx_c": dx_c.round(4).tolist(), "dx_warp": dx_w.round(4).tolist()},
-    }
+    report = {"params": args.params.name, "body": args.body, "device": args.device, "seconds": args.seconds,
+              "wall_s": walls, "repeats": args.repeats, "noise": args.noise, "seed": args.seed,
+              "c": {"dx_deterministic": round(float(c.displacement_x[0]), 4),
+                    "dx_perturbed_quartiles": quartiles(c.displacement_x[1:]),
+                    "dx_perturbed": c.displacement_x[1:].round(4).tolist()}}
+    for name in ("c_float32_start", "warp"):
+        other = results[name]
+        gap = np.linalg.norm(c.states[0, :, 1:4] - other.states[0, :, 1:4], axis=1)
+        report[name] = {
+            "dx_deterministic": round(float(other.displacement_x[0]), 4),
+            "core_gap_to_c_m_at_s": {f"{s:g}": float(f"{gap[min(round(s / period_s), len(gap) - 1)]:.3g}")
+                                     for s in MARKS_S if s <= args.seconds},
+            "dx_perturbed_quartiles": quartiles(other.displacement_x[1:]),
+            "spearman_with_c": round(spearman(c.displacement_x[1:], other.displacement_x[1:]), 3),
+            "diverged": int(other.diverged.sum()),
+            "dx_perturbed": other.displacement_x[1:].round(4).tolist(),
+        }
     text = json.dumps(report, indent=2)
     print(text)
     if args.out:
