@@ -4,8 +4,9 @@
 # of it the first compile of Warp's CUDA kernels. Results go to $OUT if set, else to
 # benchmarks/results/gpu-DATE/:
 #   setup.log, devices.txt, tests.log, warp_bench.json (steps/s against batch size, spider,
-#   the C engine alongside at 254 worlds), generation.json (one 6 s generation of the
-#   paper: 254 worlds on each of its 4 training bodies).
+#   the C engine alongside at 254 worlds), warp_bench_nondeterministic.json (what bitwise
+#   repeatability costs), generation.json (one 6 s generation of the paper: 254 worlds on
+#   each of its 4 training bodies).
 # Needs torch built with CUDA in .venv (the default Linux wheel from PyPI is).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -27,6 +28,9 @@ DECLOCO_WARP_DEVICE=cuda timeout 480 "$PY" -m pytest tests/test_warp_engine.py -
 timeout 480 "$PY" benchmarks/warp_bench.py --device cuda --batches 64,254,1016,4096,8192 --seconds 1 \
     --repeats 3 --c-engine 254 --out "$OUT/warp_bench.json" > "$OUT/warp_bench.log" 2>&1 || true
 tail -n 40 "$OUT/warp_bench.log"
+timeout 240 "$PY" benchmarks/warp_bench.py --device cuda --batches 1016,4096 --seconds 1 --repeats 3 \
+    --nondeterministic --out "$OUT/warp_bench_nondeterministic.json" > "$OUT/warp_bench_nondeterministic.log" 2>&1 || true
+tail -n 5 "$OUT/warp_bench_nondeterministic.log"
 timeout 300 "$PY" benchmarks/warp_bench.py --device cuda --bodies babya,insect,spider,ant --batches 254 \
     --seconds 6 --repeats 2 --out "$OUT/generation.json" > "$OUT/generation.log" 2>&1 || true
 tail -n 20 "$OUT/generation.log"

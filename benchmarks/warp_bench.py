@@ -70,6 +70,8 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--c-engine", type=int, default=0, metavar="WORLDS",
                         help="also time the C engine at this batch size (0: not)")
+    parser.add_argument("--nondeterministic", action="store_true",
+                        help="let the GPU skip sorting contacts and ordering atomics (faster, not bitwise repeatable)")
     parser.add_argument("--out", type=Path, help="also write the JSON here")
     args = parser.parse_args()
 
@@ -78,7 +80,7 @@ def main() -> None:
     config = SimulationConfig(seconds=args.seconds)
     controller = make_controller("decloco")
     try:
-        engine = WarpEngine(robots, config=config, device=args.device)
+        engine = WarpEngine(robots, config=config, device=args.device, deterministic=not args.nondeterministic)
     except UserError as error:
         raise SystemExit(f"error: {error}") from None
     report = {
@@ -86,6 +88,7 @@ def main() -> None:
         "device_name": device_name(args.device),
         "versions": {p: metadata.version(p) for p in ("mujoco", "mujoco-warp", "warp-lang", "torch")},
         "bodies": names,
+        "deterministic": not args.nondeterministic,
         "seconds": args.seconds,
         "steps_per_episode": config.steps,
         "paper_steps": PAPER_STEPS,

@@ -59,15 +59,17 @@ class WarpEngine:
     ``device`` is ``"cuda"`` (the first GPU, the point of this backend) or ``"cpu"`` (Warp's
     CPU device: the same kernels compiled for the host, for tests; slow). ``threads`` is
     accepted for the same signature as ``Engine`` and unused: Warp runs its CPU kernels on
-    one thread. The first run on a device compiles Warp's kernels (about 30 s on the CPU
-    device, cached on disk afterwards)::
+    one thread. ``deterministic`` (default) makes a GPU give the same bits run after run
+    (MuJoCo Warp sorts contacts and constraint rows and orders its atomic sums); without it a
+    GPU is faster and differs in the last bits between runs. The first run on a device
+    compiles Warp's kernels (about 30 s on the CPU device, cached on disk afterwards)::
 
         with WarpEngine(robots, config=config, device="cuda") as engine:
             results = engine.run(controller, params)   # one BodyEpisodes per robot
     """
 
     def __init__(self, robots: Sequence[RobotModel], *, config: SimulationConfig = SimulationConfig(),
-                 threads: int | None = None, device: str = "cuda"):
+                 threads: int | None = None, device: str = "cuda", deterministic: bool = True):
         self._wp, self._mjw = _import_warp()
         if device not in DEVICES:
             raise UserError(f"warp device must be one of {', '.join(DEVICES)}, got {device!r}")
@@ -80,6 +82,7 @@ class WarpEngine:
         self.robots = list(robots)
         self.config = config
         self.threads = threads
+        self.deterministic = deterministic
         self.device = self._wp.get_device("cuda:0" if device == "cuda" else "cpu")
         self._torch_device = self._wp.device_to_torch(self.device)
         self._bodies = [_WarpBody(self, robot) for robot in self.robots]
@@ -181,7 +184,8 @@ class _WarpBody:
         with wp.ScopedDevice(engine.device):
             self.model = mjw.put_model(model)
         self.model.opt.warn_overflow = 0  # overflows are read per world below, not printed
-        self.model.opt.deterministic = int(mjw.DeterminismType.ALL)
+        determinism = mjw.DeterminismType.ALL if engine.deterministic else mjw.DeterminismType.NONE
+        self.model.opt.deterministic = int(determinism)
         self.nconmax = CONTACTS_PER_GEOM * model.ngeom
         self.njmax = 4 * self.nconmax + model.njnt  # pyramidal friction: 4 rows per contact, + limits
         self._inputs: dict[int, torch.Tensor] = {}  # per neighbour count: (hinges x 1 + neighbours)
@@ -255,7 +259,8 @@ class _WarpBody:
         done = 0
         for step in range(controls):
             nstep = min(period, config.steps - done)
-            action = policy.targets(_observe(sensors, core_start, hinges)[:, inputs].reshape(episodes, hinges, -1), step)
+            x = _observe(sensors, core_start, hinges)[:, inputs].reshape(episodes, hinges, -1)
+            action = policy.targets(x, step)
             if noise is not None:
                 action = (action + noise[:, step]).clamp(-HINGE_RANGE, HINGE_RANGE)
             bad = ~torch.isfinite(action).all(dim=1)
