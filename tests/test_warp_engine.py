@@ -24,6 +24,7 @@ from decloco.errors import UserError  # noqa: E402
 from decloco.fitness import FITNESS_FLOOR, evaluate  # noqa: E402
 from decloco.simulation import Engine, SimulationConfig  # noqa: E402
 from decloco.simulation import WarpEngine  # noqa: E402
+from decloco.simulation.bench import workload  # noqa: E402
 from decloco.simulation.warp_engine import _TorchController  # noqa: E402
 
 DEVICE = os.environ.get("DECLOCO_WARP_DEVICE", "cpu")
@@ -159,3 +160,16 @@ def test_a_missing_install_or_device_is_one_line(spider, monkeypatch):
     monkeypatch.setitem(sys.modules, "mujoco_warp", None)  # as if the extra were not installed
     with pytest.raises(UserError, match=r"pip install 'decloco\[warp\]'"):
         WarpEngine([spider], device=DEVICE)
+
+
+def test_the_bench_sine_gait_runs_and_states_are_recorded_as_the_c_engine_does(spider, warp_engine):
+    """``decloco bench``'s duck-typed sine gait runs on the host path; recorded states have the
+    C engine's layout ([time, qpos, qvel] at each control step and at the end)."""
+    gait, params = workload("sine", WORLDS)
+    with Engine([spider], config=PERIODS, threads=1) as engine:
+        (c,) = engine.run(gait, params, record_states=True)
+    (w,) = warp_engine.run(gait, params, record_states=True)
+    np.testing.assert_allclose(w.targets, c.targets, atol=1e-7)
+    assert w.states.shape == c.states.shape == (WORLDS, PERIODS.num_controls + 1, 1 + spider.model.nq + spider.model.nv)
+    np.testing.assert_allclose(w.states[0, :, 0], np.arange(PERIODS.num_controls + 1) * 0.017, atol=1e-6)
+    np.testing.assert_array_equal(w.states[:, -1, 1:4], w.core_end)
