@@ -10,8 +10,8 @@ first control periods; over 6 s only their distributions can agree (benchmarks/R
 
 Everything in the control loop stays on the device: the observation, the controller (torch
 on the same device, sharing Warp's memory without copies) and the divergence check. The host
-reads the targets and the core's end once per episode, for the fitness. On a CUDA device the
-physics steps of one control period run as one captured CUDA graph. (A controller object
+reads the targets and the core's end once per episode, for the fitness. The physics steps
+of one control period run as one captured graph (a CUDA graph on a GPU). (A controller object
 other than networks.py's ``Controller``, such as the bench's sine gait or a test's probe,
 runs its own numpy ``targets`` on the host instead.)
 
@@ -212,12 +212,10 @@ class _WarpBody:
         return self._data
 
     def _advance(self, data, nstep: int) -> None:
-        """``nstep`` physics steps of every world: a captured CUDA graph on a GPU."""
+        """``nstep`` physics steps of every world, replayed from a graph captured once (a CUDA
+        graph on a GPU; on the CPU device Warp's own replay, some 30 times faster than
+        launching the few hundred kernels of each step from Python, and the same bits)."""
         wp, mjw = self.engine._wp, self.engine._mjw
-        if not self.engine.device.is_cuda:
-            for _ in range(nstep):
-                mjw.step(self.model, data)
-            return
         if nstep not in self._graphs:
             with wp.ScopedCapture(device=self.engine.device) as capture:
                 for _ in range(nstep):
