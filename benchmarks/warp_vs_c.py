@@ -1,21 +1,26 @@
-"""The C engine and the MuJoCo Warp engine side by side on one shipped controller and body.
+"""The C engine and the MuJoCo Warp engine side by side (benchmarks/RESULTS.md, section 4).
 
-Two measures (benchmarks/RESULTS.md, "MuJoCo Warp"):
+Perturbed episodes are those of ``decloco evaluate --noise SIGMA --seed S`` (a random
+initial yaw and N(0, σ) noise on every joint target, the same on both backends). Contacts
+are chaotic: a float32 difference grows until single episodes no longer agree, so what
+should match over 6 s is distributions and rankings. Three measures:
 
-- the deterministic episode (rest start, no noise): how far apart the core's path on the
-  two backends drifts over the episode, and each one's forward displacement dx;
-- ``--repeats`` perturbed episodes, those of ``decloco evaluate --noise SIGMA --seed S``
-  (a random initial yaw and N(0, σ) noise on every joint target, the same on both
-  backends): the distribution of dx on each, and the rank correlation of the pairs.
+- ``path``: one params file on one body. The deterministic episode (rest start, no
+  noise): how far the core's path on Warp drifts from the C engine's, and each one's
+  forward displacement dx; then ``--repeats`` perturbed episodes: dx quartiles on each and
+  the rank correlation of the pairs. Yardstick: the C engine from the same states rounded
+  to float32, a change the size of Warp's rounding.
+- ``models``: each params file on each body, ``--repeats`` perturbed episodes: the median
+  and quartiles of dx on both backends side by side.
+- ``random``: ``--solutions`` random DecLoco solutions (those of ``decloco evaluate
+  --random``) on one body, one perturbed episode each: the rank correlation of their
+  fitness between the backends, against the C engine's own between two noise seeds.
 
-The yardstick for both is the C engine against itself started from the same states rounded
-to float32 (a change the size of Warp's rounding): how far chaos alone carries episodes apart.
+Prints one JSON document (and writes it to ``--out``)::
 
-Contacts are chaotic: a float32 difference grows until single episodes no longer agree,
-so what should match over 6 s is the distribution. Warp's CPU device is slow (about 100 x
-the C engine's time); 16 episodes of 6 s take minutes there::
-
-    .venv/bin/python benchmarks/warp_vs_c.py models/decloco.json --body spider --device cpu
+    .venv/bin/python benchmarks/warp_vs_c.py path models/decloco.json --body spider --device cpu
+    .venv/bin/python benchmarks/warp_vs_c.py models models/*.json --bodies babya,insect,spider,ant,babyb,gecko
+    .venv/bin/python benchmarks/warp_vs_c.py random --body spider --solutions 64
 """
 
 from __future__ import annotations
@@ -28,8 +33,10 @@ from pathlib import Path
 import numpy as np
 
 from decloco.bodies import build_model, standard_body
+from decloco.controllers import make_controller
 from decloco.controllers.params_file import read_params
-from decloco.reporting.evaluation import _noise_inputs
+from decloco.fitness import episode_terms
+from decloco.reporting.evaluation import _noise_inputs, random_params
 from decloco.simulation import Engine, SimulationConfig, WarpEngine
 
 MARKS_S = (0.017, 0.1, 0.5, 1.0, 2.0, 4.0, 6.0)  # when to report the distance between the paths
@@ -37,63 +44,123 @@ MARKS_S = (0.017, 0.1, 0.5, 1.0, 2.0, 4.0, 6.0)  # when to report the distance b
 
 def spearman(a: np.ndarray, b: np.ndarray) -> float:
     """Rank correlation (no ties expected among float displacements)."""
-    return float(np.corrcoef(np.argsort(np.argsort(a)), np.argsort(np.argsort(b)))[0, 1])
+    return round(float(np.corrcoef(np.argsort(np.argsort(a)), np.argsort(np.argsort(b)))[0, 1]), 3)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("params", type=Path)
-    parser.add_argument("--body", default="spider")
-    parser.add_argument("--device", choices=("cuda", "cpu"), default="cpu")
-    parser.add_argument("--seconds", type=float, default=6.0)
-    parser.add_argument("--repeats", type=int, default=15)
-    parser.add_argument("--noise", type=float, default=0.1)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, help="also write the JSON here")
-    args = parser.parse_args()
+def quartiles(values: np.ndarray) -> list[float]:
+    return [round(float(q), 4) for q in np.percentile(values, [25, 50, 75])]
 
-    controller, params, _ = read_params(args.params)
+
+def run_both(robot, config, controller, params, options, device, *, c_options=None):
+    """{backend: BodyEpisodes} and {backend: wall s} for the C engine and Warp (and the C
+    engine once more with ``c_options``, as "c_other", when given)."""
+    runs = [("c", lambda: Engine([robot], config=config), options)]
+    if c_options is not None:
+        runs.append(("c_other", lambda: Engine([robot], config=config), c_options))
+    runs.append(("warp", lambda: WarpEngine([robot], config=config, device=device), options))
+    results, walls = {}, {}
+    for name, make, run_options in runs:
+        start = time.perf_counter()
+        with make() as engine:
+            (results[name],) = engine.run(controller, params, **run_options)
+        walls[name] = round(time.perf_counter() - start, 1)
+    return results, walls
+
+
+def path(args, config) -> dict:
+    controller, params, _ = read_params(args.params[0])
     robot = build_model(standard_body(args.body))
-    config = SimulationConfig(seconds=args.seconds)
     states, noise = _noise_inputs(robot, config, args.repeats, 1, args.noise, args.seed)
     # Row 0: the deterministic episode; rows 1..repeats: the perturbed ones.
     states = np.concatenate([robot.initial_state()[None], states])
     noise = np.concatenate([np.zeros_like(noise[:1]), noise])
     tiled = np.repeat(np.atleast_2d(params), 1 + args.repeats, axis=0)
-    run = {"initial_states": [states], "target_noise": [noise], "record_states": True}
-
-    rounded = {**run, "initial_states": [states.astype(np.float32).astype(np.float64)]}
-    results, walls = {}, {}
-    for name, make, options in (
-        ("c", lambda: Engine([robot], config=config), run),
-        ("c_float32_start", lambda: Engine([robot], config=config), rounded),
-        ("warp", lambda: WarpEngine([robot], config=config, device=args.device), run),
-    ):
-        start = time.perf_counter()
-        with make() as engine:
-            (results[name],) = engine.run(controller, tiled, **options)
-        walls[name] = round(time.perf_counter() - start, 1)
-
+    options = {"initial_states": [states], "target_noise": [noise], "record_states": True}
+    rounded = {**options, "initial_states": [states.astype(np.float32).astype(np.float64)]}
+    results, walls = run_both(robot, config, controller, tiled, options, args.device, c_options=rounded)
     c = results["c"]
     period_s = config.control_period * 1e-3
-    quartiles = lambda dx: [round(float(q), 4) for q in np.percentile(dx, [25, 50, 75])]  # noqa: E731
-    report = {"params": args.params.name, "body": args.body, "device": args.device, "seconds": args.seconds,
-              "wall_s": walls, "repeats": args.repeats, "noise": args.noise, "seed": args.seed,
+    report = {"params": args.params[0].name, "body": args.body, "wall_s": walls,
               "c": {"dx_deterministic": round(float(c.displacement_x[0]), 4),
                     "dx_perturbed_quartiles": quartiles(c.displacement_x[1:]),
                     "dx_perturbed": c.displacement_x[1:].round(4).tolist()}}
-    for name in ("c_float32_start", "warp"):
+    for name, label in (("c_other", "c_float32_start"), ("warp", "warp")):
         other = results[name]
         gap = np.linalg.norm(c.states[0, :, 1:4] - other.states[0, :, 1:4], axis=1)
-        report[name] = {
+        report[label] = {
             "dx_deterministic": round(float(other.displacement_x[0]), 4),
             "core_gap_to_c_m_at_s": {f"{s:g}": float(f"{gap[min(round(s / period_s), len(gap) - 1)]:.3g}")
                                      for s in MARKS_S if s <= args.seconds},
             "dx_perturbed_quartiles": quartiles(other.displacement_x[1:]),
-            "spearman_with_c": round(spearman(c.displacement_x[1:], other.displacement_x[1:]), 3),
+            "spearman_with_c": spearman(c.displacement_x[1:], other.displacement_x[1:]),
             "diverged": int(other.diverged.sum()),
             "dx_perturbed": other.displacement_x[1:].round(4).tolist(),
         }
+    return report
+
+
+def models(args, config) -> dict:
+    rows = []
+    for params_path in args.params:
+        controller, params, _ = read_params(params_path)
+        for body in args.bodies.split(","):
+            robot = build_model(standard_body(body))
+            states, noise = _noise_inputs(robot, config, args.repeats, 1, args.noise, args.seed)
+            tiled = np.repeat(np.atleast_2d(params), args.repeats, axis=0)
+            options = {"initial_states": [states], "target_noise": [noise]}
+            results, walls = run_both(robot, config, controller, tiled, options, args.device)
+            row = {"params": params_path.name, "body": body, "wall_s": walls}
+            for name, episodes in results.items():
+                row[f"dx_quartiles_{name}"] = quartiles(episodes.displacement_x)
+                row[f"diverged_{name}"] = int(episodes.diverged.sum())
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    return {"rows": rows}
+
+
+def random(args, config) -> dict:
+    controller = make_controller("decloco")
+    params = random_params(controller, args.solutions, args.seed)
+    robot = build_model(standard_body(args.body))
+
+    def perturbed(seed):
+        states, noise = _noise_inputs(robot, config, 1, args.solutions, args.noise, seed)
+        return {"initial_states": [states], "target_noise": [noise]}
+
+    results, walls = run_both(robot, config, controller, params, perturbed(args.seed), args.device,
+                              c_options=perturbed(args.seed + 1))
+    fitness = {name: episode_terms(e.targets, e.displacement_x, e.diverged)["fitness"] for name, e in results.items()}
+    return {"body": args.body, "solutions": args.solutions, "wall_s": walls,
+            "spearman_fitness_c_warp": spearman(fitness["c"], fitness["warp"]),
+            "spearman_fitness_c_seed_vs_c_next_seed": spearman(fitness["c"], fitness["c_other"]),
+            "spearman_dx_c_warp": spearman(results["c"].displacement_x, results["warp"].displacement_x),
+            "spearman_dx_c_seed_vs_c_next_seed": spearman(results["c"].displacement_x,
+                                                          results["c_other"].displacement_x),
+            "diverged": {name: int(e.diverged.sum()) for name, e in results.items()},
+            "median_dx": {name: round(float(np.median(e.displacement_x)), 4) for name, e in results.items()}}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("measure", choices=("path", "models", "random"))
+    parser.add_argument("params", type=Path, nargs="*", help="params files (path: one; models: any)")
+    parser.add_argument("--body", default="spider", help="path, random: the body")
+    parser.add_argument("--bodies", default="babya,insect,spider,ant,babyb,gecko", help="models: the bodies")
+    parser.add_argument("--device", choices=("cuda", "cpu"), default="cpu")
+    parser.add_argument("--seconds", type=float, default=6.0)
+    parser.add_argument("--repeats", type=int, default=15, help="path, models: perturbed episodes")
+    parser.add_argument("--solutions", type=int, default=64, help="random: solutions")
+    parser.add_argument("--noise", type=float, default=0.1)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, help="also write the JSON here")
+    args = parser.parse_args()
+    if args.measure != "random" and not args.params:
+        parser.error(f"{args.measure} needs params files")
+
+    config = SimulationConfig(seconds=args.seconds)
+    report = {"measure": args.measure, "device": args.device, "seconds": args.seconds, "noise": args.noise,
+              "seed": args.seed, "repeats": args.repeats,
+              **{"path": path, "models": models, "random": random}[args.measure](args, config)}
     text = json.dumps(report, indent=2)
     print(text)
     if args.out:
