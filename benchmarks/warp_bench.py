@@ -71,7 +71,7 @@ def main() -> None:
     parser.add_argument("--c-engine", type=int, default=0, metavar="WORLDS",
                         help="also time the C engine at this batch size (0: not)")
     parser.add_argument("--nondeterministic", action="store_true",
-                        help="let the GPU skip sorting contacts and ordering atomics (faster, not bitwise repeatable)")
+                        help="let the GPU skip sorting contacts and ordering atomics (not bitwise repeatable)")
     parser.add_argument("--out", type=Path, help="also write the JSON here")
     args = parser.parse_args()
 

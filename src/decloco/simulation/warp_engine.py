@@ -4,16 +4,17 @@ Same interface and the same episode as ``Engine`` (see engine.py): control every
 ``control_period`` physics steps from step 0, each hinge fed its own and its neighbours'
 ``xbody`` poses relative to the core's start (quaternion in [x, y, z, w] order), targets
 (plus optional noise) clipped to ±HINGE_RANGE and held for the period, a world whose state
-goes non-finite reset to rest and marked diverged. The physics is MuJoCo Warp's: float32 and
+goes non-finite or past MuJoCo's 1e10 (or whose constraint rows overflow) reset to rest and
+marked diverged. The physics is MuJoCo Warp's: float32 and
 its own contact and solver kernels, so trajectories agree with the C engine only for the
 first control periods; over 6 s only their distributions can agree (benchmarks/RESULTS.md).
 
 Everything in the control loop stays on the device: the observation, the controller (torch
 on the same device, sharing Warp's memory without copies) and the divergence check. The host
 reads the targets and the core's end once per episode, for the fitness. The physics steps
-of one control period run as one captured graph (a CUDA graph on a GPU). (A controller object
-other than networks.py's ``Controller``, such as the bench's sine gait or a test's probe,
-runs its own numpy ``targets`` on the host instead.)
+of one control period are replayed from one captured graph (a CUDA graph on a GPU). A
+controller object other than networks.py's ``Controller``, such as the bench's sine gait or
+a test's probe, runs its own numpy ``targets`` on the host instead.
 
 MuJoCo Warp is an optional install (``pip install 'decloco[warp]'``); this module imports
 without it and says so in one line when the engine is made.
@@ -57,12 +58,13 @@ class WarpEngine:
     """Runs batches of closed-loop episodes on MuJoCo Warp, one batched model per robot.
 
     ``device`` is ``"cuda"`` (the first GPU, the point of this backend) or ``"cpu"`` (Warp's
-    CPU device: the same kernels compiled for the host, for tests; slow). ``threads`` is
+    CPU device: the same kernels compiled for the host, one core, for tests). ``threads`` is
     accepted for the same signature as ``Engine`` and unused: Warp runs its CPU kernels on
     one thread. ``deterministic`` (default) makes a GPU give the same bits run after run
     (MuJoCo Warp sorts contacts and constraint rows and orders its atomic sums); without it a
-    GPU is faster and differs in the last bits between runs. The first run on a device
-    compiles Warp's kernels (about 30 s on the CPU device, cached on disk afterwards)::
+    GPU may be faster (benchmarks/gpu.sh measures it) and differs in the last bits between
+    runs. The first run on a device compiles Warp's kernels (about 35 s on the CPU device,
+    cached on disk afterwards)::
 
         with WarpEngine(robots, config=config, device="cuda") as engine:
             results = engine.run(controller, params)   # one BodyEpisodes per robot
