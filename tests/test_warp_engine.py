@@ -1,7 +1,7 @@
 """The MuJoCo Warp engine on Warp's CPU device: the C engine's episode, float32 physics.
 
-Warp's first step compiles its kernels (about 30 s, cached on disk afterwards); every test
-here shares a few worlds of 3 control periods so the file stays within a minute or so.
+Warp's first step compiles its kernels (about 35 s, cached on disk afterwards); every test
+here runs a few worlds for 3 control periods, so the file takes under a minute from cold.
 ``DECLOCO_WARP_DEVICE=cuda`` runs the same tests on a GPU (benchmarks/gpu.sh).
 """
 
@@ -22,8 +22,7 @@ from decloco.bodies import build_model, standard_body  # noqa: E402
 from decloco.controllers import Controller, make_controller  # noqa: E402
 from decloco.errors import UserError  # noqa: E402
 from decloco.fitness import FITNESS_FLOOR, evaluate  # noqa: E402
-from decloco.simulation import Engine, SimulationConfig  # noqa: E402
-from decloco.simulation import WarpEngine  # noqa: E402
+from decloco.simulation import Engine, SimulationConfig, WarpEngine  # noqa: E402
 from decloco.simulation.bench import workload  # noqa: E402
 from decloco.simulation.warp_engine import _TorchController  # noqa: E402
 
