@@ -262,3 +262,39 @@ def machine_summary(load_before: float) -> dict:
         pass
     return {"cpu": model, "cores": default_threads(), "mujoco": mujoco.__version__,
             "load_1min_before": load_before, "load_1min_after": os.getloadavg()[0]}
+
+
+PAPER_STEPS = 254 * 4 * 400 * 6000  # the paper's experiment: solutions x bodies x generations x RK4 steps
+SWEEP_WORLDS = (64, 254, 1016, 4096, 8192)
+
+
+def time_runs(engine, controller, params, repeats: int) -> tuple[float, list[float], int]:
+    """(seconds of the untimed first run, seconds of each timed run, diverged episodes)."""
+    start = time.perf_counter()
+    engine.run(controller, params)
+    first = time.perf_counter() - start
+    walls = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        results = engine.run(controller, params)
+        walls.append(time.perf_counter() - start)
+    return first, walls, int(sum(r.diverged.sum() for r in results))
+
+
+def batch_sweep(robots: list[RobotModel], config: SimulationConfig, worlds: list[int], *, repeats: int = 3,
+                seed: int = 0, threads: int | None = None, progress=None) -> list[dict]:
+    """Closed-loop steps per second of ``config.backend``'s engine against the batch size (episodes
+    per body, DecLoco parameters of ``evaluate --random``), each after one untimed run (which
+    compiles Warp's kernels and captures its graphs), with the paper's experiment projected."""
+    controller = make_controller("decloco")
+    say = progress or (lambda message: None)
+    rows = []
+    with make_engine(robots, config, threads) as engine:
+        for count in worlds:
+            say(f"{count} episodes per body on {config.backend}")
+            params = random_params(controller, count, seed)
+            first, walls, diverged = time_runs(engine, controller, params, repeats)
+            rate = count * len(robots) * config.steps / float(np.median(walls))
+            rows.append({"worlds_per_body": count, "steps_per_s": rate, "wall_s": walls, "first_run_s": first,
+                         "diverged": diverged, "paper_experiment_hours": PAPER_STEPS / rate / 3600})
+    return rows

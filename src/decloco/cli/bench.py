@@ -10,9 +10,11 @@ from rich.console import Console
 from rich.table import Table
 
 from decloco.bodies import build_model, resolve_body
-from decloco.benchmark import MIN_PAIRS, SCALING_EPISODES, WORKLOADS, PairedTiming, run_bench
-from decloco.cli.options import SECONDS, SEED, IntRange, threads_option
-from decloco.limits import MAX_PAIRS, check_episode, check_memory
+from decloco.benchmark import (MIN_PAIRS, PAPER_STEPS, SCALING_EPISODES, SWEEP_WORLDS, WORKLOADS, PairedTiming,
+                               batch_sweep, run_bench)
+from decloco.cli.options import SECONDS, SEED, IntRange, backend_options, threads_option
+from decloco.errors import UserError
+from decloco.limits import MAX_PAIRS, MAX_POPSIZE, check_episode, check_memory
 from decloco.simulation import SimulationConfig, default_threads
 
 
@@ -34,10 +36,19 @@ def register(cli: click.Group) -> None:
               help="Also time over thread counts and over 16, 64, 254 episodes (default: on for tables, off for --json).")
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the decloco workload's parameters.")
 @click.option("--no-torque-limit", is_flag=True, help="Lift the servo torque limit (as Revolve2's model has none).")
-def bench(as_json, episodes, threads, seconds, body, workload, pairs, scaling, seed, no_torque_limit) -> None:
+@backend_options
+@click.option("--batches", default=",".join(map(str, SWEEP_WORLDS)), show_default=True, metavar="N,N,...",
+              help="With --backend warp: episodes per batch to time, comma-separated.")
+def bench(as_json, episodes, threads, seconds, body, workload, pairs, scaling, seed, no_torque_limit, backend,
+          warp_device, batches) -> None:
     """Physics steps per second of the closed-loop engine and of MuJoCo's open-loop rollout
-    replaying the same episodes (same body, controls, start states and threads), interleaved."""
+    replaying the same episodes (same body, controls, start states and threads), interleaved.
+    With --backend warp: steps per second of MuJoCo Warp against the batch size, and the paper's
+    experiment projected from them."""
     robot = build_model(resolve_body(body), torque_limited=not no_torque_limit)
+    if backend == "warp":
+        _bench_warp(robot, seconds, batches, warp_device or "cuda", seed, pairs, as_json)
+        return
     cores = default_threads()
     threads = threads or cores  # 0 or not given: every core
     scaling = (not as_json) if scaling is None else scaling
@@ -74,6 +85,33 @@ def bench(as_json, episodes, threads, seconds, body, workload, pairs, scaling, s
     if report.threads_scaling:
         out.print(_table(f"scaling with threads ({episodes} episodes)", report.threads_scaling))
         out.print(_table(f"scaling with episodes ({threads} threads)", report.episodes_scaling))
+
+def _bench_warp(robot, seconds: float, batches: str, device: str, seed: int, repeats: int, as_json: bool) -> None:
+    try:
+        worlds = [int(part) for part in batches.split(",")]
+    except ValueError:
+        raise UserError(f"--batches {batches!r}: give whole numbers of episodes, separated by commas") from None
+    if not worlds or min(worlds) < 1 or max(worlds) > MAX_POPSIZE:
+        raise UserError(f"--batches: each batch must be 1 to {MAX_POPSIZE} episodes, got {batches!r}")
+    check_episode(seconds, SimulationConfig.control_period, "--seconds")
+    config = SimulationConfig(seconds=seconds, torque_limited=robot.torque_limited, backend="warp", warp_device=device)
+    console = Console(stderr=True)
+    rows = batch_sweep([robot], config, worlds, repeats=max(1, min(repeats, 5)), seed=seed,
+                       progress=None if as_json else (lambda message: console.print(f"[dim]timing {message}[/dim]")))
+    document = {"backend": "warp", "device": device, "body": robot.body.name, "seconds": seconds,
+                "paper_steps": PAPER_STEPS, "rows": rows}
+    if as_json:
+        click.echo(json.dumps(document))
+        return
+    table = Table(title=f"MuJoCo Warp on {device}: {robot.body.name}, {seconds:g} s episodes, physics steps/s")
+    for column in ("episodes", "steps/s", "first run (s)", "diverged", "paper experiment (h)"):
+        table.add_column(column, justify="right")
+    for row in rows:
+        table.add_row(str(row["worlds_per_body"]), f"{row['steps_per_s']:,.0f}", f"{row['first_run_s']:.1f}",
+                      str(row["diverged"]), f"{row['paper_experiment_hours']:.2f}")
+    Console().print(table)
+    Console().print(f"paper experiment: {PAPER_STEPS:.3g} RK4 steps (254 solutions x 4 bodies x 400 generations x 6000)")
+
 
 def _table(title: str, rows: list[PairedTiming]) -> Table:
     table = Table(title=title)

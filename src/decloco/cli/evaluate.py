@@ -11,7 +11,8 @@ from rich.console import Console
 from rich.table import Table
 
 from decloco.bodies import TRAIN_BODIES
-from decloco.cli.options import SEED, SECONDS, FloatRange, IntRange, every_core_if_zero, threads_option, with_seconds
+from decloco.cli.options import (SEED, SECONDS, FloatRange, IntRange, backend_options, every_core_if_zero,
+                                 threads_option, with_backend, with_seconds)
 from decloco.controllers import CONTROLLER_NAMES, make_controller, random_params
 from decloco.errors import UserError
 from decloco.fitness import FitnessConfig
@@ -47,9 +48,10 @@ def register(cli: click.Group) -> None:
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of --random and of the repeats' draws.")
 @click.option("--seconds", type=SECONDS, help="Episode length (default: the run's, or 6 s).")
 @threads_option()
+@backend_options
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON document instead of tables.")
 def evaluate(source, random_count, controller, bodies, repeats, perturb, deterministic, noise, seed, seconds, threads,
-             as_json) -> None:
+             backend, warp_device, as_json) -> None:
     """Per body, the distribution of displacement and fitness over micro-perturbed episodes
     (median, p10-p90), the fitness terms, and training vs test effect sizes."""
     if (source is None) == (random_count is None):
@@ -80,7 +82,7 @@ def evaluate(source, random_count, controller, bodies, repeats, perturb, determi
         simulation, fitness, training = SimulationConfig(), FitnessConfig(), TRAIN_BODIES
         title = f"{random_count} random {chosen.name} solutions (seed {seed})"
         bodies = "train" if bodies is None else bodies
-    simulation = with_seconds(simulation, seconds)
+    simulation = with_backend(with_seconds(simulation, seconds), backend, warp_device)
     selected = select_bodies(bodies, training)
     if params is None:
         check_batch(random_count * repeats, simulation.num_controls, [body.num_hinges for body in selected],

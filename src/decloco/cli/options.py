@@ -70,3 +70,19 @@ def with_seconds(simulation: SimulationConfig, seconds: float | None) -> Simulat
         return simulation
     check_episode(seconds, simulation.control_period, "--seconds", timestep=simulation.timestep)
     return dataclasses.replace(simulation, seconds=seconds)
+
+
+def backend_options(function):
+    """``--backend mujoco|warp`` and ``--warp-device cuda|cpu``: where the episodes run."""
+    from decloco.simulation.factory import BACKENDS, WARP_DEVICES
+
+    function = click.option("--warp-device", type=click.Choice(WARP_DEVICES), default=None,
+                            help="With --backend warp: cuda (the first GPU, default) or cpu (Warp's CPU device).")(function)
+    return click.option("--backend", type=click.Choice(BACKENDS), default=None,
+                        help="Simulation backend: mujoco (the C engine, default) or warp (MuJoCo Warp).")(function)
+
+
+def with_backend(simulation: SimulationConfig, backend: str | None, warp_device: str | None) -> SimulationConfig:
+    """``simulation`` run on ``--backend`` / ``--warp-device`` where given."""
+    changes = {key: value for key, value in (("backend", backend), ("warp_device", warp_device)) if value is not None}
+    return dataclasses.replace(simulation, **changes) if changes else simulation

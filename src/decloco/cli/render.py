@@ -9,7 +9,7 @@ import click
 
 from decloco.atomic import output_target
 from decloco.bodies import resolve_body
-from decloco.cli.options import SECONDS, FloatRange, threads_option, with_seconds
+from decloco.cli.options import SECONDS, FloatRange, backend_options, threads_option, with_backend, with_seconds
 from decloco.errors import UserError
 from decloco.limits import MAX_FPS, MAX_FRAME_SIDE, check_memory
 from decloco.reporting.runs import load_solution
@@ -30,13 +30,14 @@ def register(cli: click.Group) -> None:
 @click.option("--fps", type=FloatRange(min=1.0, max=MAX_FPS), default=30.0, show_default=True,
               help=f"Frames per second (1 to {MAX_FPS:g}).")
 @threads_option(default=1)
-def render(source, body, output, seconds, size, fps, threads) -> None:
+@backend_options
+def render(source, body, output, seconds, size, fps, threads, backend, warp_device) -> None:
     """Film a solution on BODY, headless, from a camera that follows the robot."""
     from decloco.reporting.video import render_video  # sets up headless OpenGL: only when filming
 
     solution = load_solution(source)
     robot_body = resolve_body(body)
-    simulation = with_seconds(solution.simulation, seconds)
+    simulation = with_backend(with_seconds(solution.simulation, seconds), backend, warp_device)
     width, height = parse_size(size)
     output_target(output)
     if output.suffix.lower() == ".gif":  # a GIF's frames are all held in memory before it is written

@@ -16,6 +16,7 @@ import click
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
+from decloco.cli.options import backend_options
 from decloco.controllers import CONTROLLER_NAMES
 from decloco.errors import UserError
 from decloco.evolution import PRESETS, GenerationStats, Observer, RunInfo, load_config
@@ -49,12 +50,13 @@ def register(cli: click.Group) -> None:
 @click.option("--ray-address", default=None, metavar="ADDR",
               help="Join this Ray cluster (default: $RAY_ADDRESS, else a private local one). Needs --actors.")
 @click.option("--actors", type=int, default=None, help="Ray actors evaluating the population (0: none).")
+@backend_options
 def train_command(preset, config_file, controller, bodies, generations, popsize, seed, threads, out, resume_dir,
-                  ray_address, actors) -> None:
+                  ray_address, actors, backend, warp_device) -> None:
     """Train one controller, shared by every hinge, on the training bodies; write a run directory."""
     given = {"preset": preset, "config": config_file, "controller": controller, "bodies": bodies,
              "generations": generations, "popsize": popsize, "seed": seed, "threads": threads, "out": out,
-             "ray_address": ray_address, "actors": actors}
+             "ray_address": ray_address, "actors": actors, "backend": backend, "warp_device": warp_device}
     from decloco.evolution.runner import resume, train  # loads torch and EvoTorch: only when training
 
     display = ProgressDisplay(Console())
@@ -76,9 +78,12 @@ def train_command(preset, config_file, controller, bodies, generations, popsize,
     overrides = {key: given[flag] for flag, key in RUN_FLAGS.items() if given[flag] is not None}
     if "bodies" in overrides:
         overrides["bodies"] = [name.strip() for name in overrides["bodies"].split(",") if name.strip()]
+    sections = {"run": overrides} if overrides else {}
+    placement = {key: value for key, value in (("backend", backend), ("warp_device", warp_device)) if value is not None}
+    if placement:
+        sections["simulation"] = placement
     try:
-        config = load_config(preset=preset or "paper", config_file=config_file,
-                             overrides={"run": overrides} if overrides else None)
+        config = load_config(preset=preset or "paper", config_file=config_file, overrides=sections or None)
     except UserError as error:
         raise _named_after_flag(error, overrides) from None
     if out is None:

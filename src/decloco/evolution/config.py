@@ -36,6 +36,7 @@ from decloco.fitness import FitnessConfig
 from decloco.limits import (MAX_CANDIDATES, MAX_GENERATIONS, MAX_HIDDEN, MAX_NEIGHBOURS, MAX_PERTURBATION,
                             MAX_POPSIZE, MAX_REPEATS, MAX_SINUSOIDS, MAX_THREADS, check_batch, check_episode)
 from decloco.simulation import SimulationConfig
+from decloco.simulation.factory import BACKENDS, WARP_DEVICES
 from decloco.userfiles import read_user_text
 
 PRESETS = ("paper", "quick", "smoke")
@@ -246,6 +247,12 @@ def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool
     if config.run.actors > config.run.popsize:
         raise UserError(f"[run] actors ({config.run.actors}) must not exceed popsize ({config.run.popsize}): "
                         "each actor evaluates a slice of the population")
+    if config.simulation.backend not in BACKENDS:
+        raise UserError(f"[simulation] backend: unknown backend {config.simulation.backend!r} "
+                        f"(known: {', '.join(BACKENDS)})")
+    if config.simulation.warp_device not in WARP_DEVICES:
+        raise UserError(f"[simulation] warp_device must be one of {', '.join(WARP_DEVICES)}, "
+                        f"got {config.simulation.warp_device!r}")
     if config.simulation.integrator not in INTEGRATORS:
         raise UserError(f"[simulation] integrator: unknown integrator {config.simulation.integrator!r} "
                         f"(known: {', '.join(INTEGRATORS)})")

@@ -58,7 +58,7 @@ class LocomotionProblem(Problem):
 
     def __init__(self, *, controller: Controller, bodies: Sequence[Body], simulation: SimulationConfig,
                  fitness: FitnessConfig, initial_bounds: tuple[float, float], seed: int, threads: int = 0,
-                 num_actors: int = 0, slots: int | None = None, backend: str = "mujoco"):
+                 num_actors: int = 0, slots: int | None = None):
         self.controller = controller
         self.bodies = list(bodies)
         self.slots = len(self.bodies) if slots is None else int(slots)
@@ -66,7 +66,6 @@ class LocomotionProblem(Problem):
         self.simulation = simulation
         self.fitness_config = fitness
         self.threads = int(threads)
-        self.backend = backend
         self._engine: EpisodeEngine | None = None
         super().__init__(
             "max",
@@ -117,7 +116,7 @@ class LocomotionProblem(Problem):
         """This process's engine for the whole pool, built on first use and kept."""
         if self._engine is None:
             robots = [build_model(body, **self.simulation.model_options()) for body in self.bodies]
-            self._engine = make_engine(robots, self.simulation, self.engine_threads, backend=self.backend)
+            self._engine = make_engine(robots, self.simulation, self.engine_threads)
         return self._engine
 
     def close(self) -> None:

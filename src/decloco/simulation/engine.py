@@ -49,6 +49,8 @@ class SimulationConfig:
     perturbation: float = 0.0
     integrator: str = "rk4"
     timestep: float = TIMESTEP
+    backend: str = "mujoco"  # mujoco (the C engine) | warp (MuJoCo Warp; simulation.factory)
+    warp_device: str = "cuda"  # with backend warp: cuda (the first GPU) | cpu (Warp's CPU device)
 
     @property
     def steps(self) -> int:

@@ -13,12 +13,21 @@ from decloco.bodies.mjcf import RobotModel
 from decloco.errors import UserError
 from decloco.simulation.engine import Engine, EpisodeEngine, SimulationConfig
 
-BACKENDS = ("mujoco",)  # mujoco: MuJoCo's C rollout on the CPU (engine.py)
+WARP_DEVICES = ("cuda", "cpu")
+BACKENDS = ("mujoco", "warp")  # mujoco: MuJoCo's C rollout on the CPU (engine.py); warp: MuJoCo Warp (warp_engine.py)
 
 
 def make_engine(robots: Sequence[RobotModel], config: SimulationConfig = SimulationConfig(),
-                threads: int | None = None, *, backend: str = "mujoco") -> EpisodeEngine:
-    """An engine for ``robots``; threads None or 0: every core this process may use."""
+                threads: int | None = None, *, backend: str | None = None) -> EpisodeEngine:
+    """An engine for ``robots``; threads None or 0: every core this process may use.
+
+    backend: None takes ``config.backend``; ``warp`` runs on ``config.warp_device`` (a GPU, or
+    Warp's CPU device for tests)."""
+    backend = config.backend if backend is None else backend
     if backend not in BACKENDS:
         raise UserError(f"unknown simulation backend {backend!r} (known: {', '.join(BACKENDS)})")
+    if backend == "warp":
+        from decloco.simulation.warp_engine import WarpEngine
+
+        return WarpEngine(robots, config=config, threads=threads, device=config.warp_device)
     return Engine(robots, config=config, threads=None if threads in (None, 0) else threads)
