@@ -128,3 +128,30 @@ def test_the_problem_evaluates_its_plan_and_ships_it_to_actors():
             problem.set_plan(GenerationPlan(("spider", "ant")))
     finally:
         problem.close()
+
+
+def test_training_on_a_pool_draws_bodies_per_generation_logs_them_and_resumes_exactly(run_cli, tmp_path):
+    from decloco.reporting.runs import read_generations
+
+    config = tmp_path / "pool.toml"
+    config.write_text('[run]\nbodies = ["spider", "gecko", "babya", "snake"]\nbodies_per_generation = 2\n'
+                      'generations = 3\n[simulation]\nseconds = 0.3\n')
+    whole, halves = tmp_path / "whole", tmp_path / "halves"
+    assert run_cli("train", "--preset", "smoke", "--config", str(config), "--out", str(whole))[0] == 0
+    assert run_cli("train", "--preset", "smoke", "--config", str(config), "--generations", "2",
+                   "--out", str(halves))[0] == 0
+    assert run_cli("train", "--resume", str(halves), "--generations", "3")[0] == 0
+    drawn = read_generations(whole / "generations.csv")["drawn"]
+    assert all(len(set(bodies)) == 2 and set(bodies) <= {"spider", "gecko", "babya", "snake"} for bodies in drawn)
+    assert len(set(drawn)) > 1  # fresh draws
+
+    def without_wall_time(run):
+        lines = [line.split(",") for line in (run / "generations.csv").read_text().splitlines()]
+        wall = lines[0].index("wall_seconds")
+        return [line[:wall] + line[wall + 1:] for line in lines]
+
+    assert without_wall_time(whole) == without_wall_time(halves)
+    (tmp_path / "bad.toml").write_text("[run]\nbodies_per_generation = 3\n")
+    code, _, err = run_cli("train", "--preset", "smoke", "--bodies", "spider,gecko", "--out", str(tmp_path / "x"),
+                           "--config", str(tmp_path / "bad.toml"))
+    assert code == 1 and "bodies_per_generation (3) must not exceed the 2 bodies" in err

@@ -9,7 +9,7 @@ symmetric sampling, each is one ``UserError`` line that names the key.
 Sections::
 
     [run]         controller, neighbours, sinusoids, hidden, bodies, generations, popsize,
-                  seed, threads, actors, checkpoint_every, read_best_at, center_every,
+                  seed, threads, actors, checkpoint_every, read_best_at, bodies_per_generation, center_every,
                   candidates, select_repeats
     [simulation]  -> decloco.simulation.SimulationConfig(**section)
     [fitness]     -> decloco.fitness.FitnessConfig(**section)
@@ -61,6 +61,7 @@ class RunConfig:
     actors: int = 0
     checkpoint_every: int = 1
     read_best_at: int = 150
+    bodies_per_generation: int = 0  # bodies drawn from [run] bodies for each generation (0: every one)
     center_every: int = 5  # generations between perturbed measures of the centre (0: never)
     candidates: int = 4  # measured at the end: the centre and the best samples seen
     select_repeats: int = 16  # perturbed episodes per body for the centre and the candidates
@@ -116,7 +117,7 @@ _SECTION_TYPES = {"run": RunConfig, "simulation": SimulationConfig, "fitness": F
 _COUNTS = {
     ("run", "neighbours"): 0, ("run", "sinusoids"): 1, ("run", "hidden"): 1, ("run", "generations"): 1,
     ("run", "popsize"): 2, ("run", "seed"): 0, ("run", "threads"): 0, ("run", "actors"): 0,
-    ("run", "checkpoint_every"): 1, ("run", "read_best_at"): 1, ("run", "center_every"): 0,
+    ("run", "checkpoint_every"): 1, ("run", "read_best_at"): 1, ("run", "center_every"): 0, ("run", "bodies_per_generation"): 0,
     ("run", "candidates"): 1, ("run", "select_repeats"): 1,
     ("simulation", "control_period"): 1, ("fitness", "movement_warmup"): 0, ("fitness", "repeats"): 1,
 }
@@ -269,6 +270,9 @@ def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool
     if config.fitness.movement_warmup >= config.simulation.num_controls - 1:
         raise UserError(f"[fitness] movement_warmup ({config.fitness.movement_warmup}) must be below the episode's "
                         f"{config.simulation.num_controls} control steps minus 1")
+    if resolve_bodies and config.run.bodies_per_generation > len(config.bodies()):
+        raise UserError(f"[run] bodies_per_generation ({config.run.bodies_per_generation}) must not exceed the "
+                        f"{len(config.bodies())} bodies of [run] bodies")
     if resolve_bodies:  # a recorded run read elsewhere may lack its body files; checked when it runs
         check_batch(config.run.popsize * config.fitness.repeats, simulation.num_controls,
                     [body.num_hinges for body in config.bodies()], copies=2 if simulation.perturbation else 1,

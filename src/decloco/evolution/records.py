@@ -86,6 +86,7 @@ class GenerationStats:
     wall_seconds: float
     floor_episodes: int
     physics_steps: int
+    bodies: tuple[str, ...] = ()  # the bodies the generation ran on (its plan)
     center: np.ndarray | None = None  # the search distribution's centre that sampled the generation
     center_measure: PerturbedMeasure | None = None  # its perturbed measure, every [run] center_every generations
 

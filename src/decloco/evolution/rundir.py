@@ -55,24 +55,34 @@ CHECKPOINT_FORMAT = "decloco-checkpoint"
 CHECKPOINT_VERSION = 1
 SUMMARY_COLUMNS = ("generation", "best", "median", "mean", "worst", "best_ever", "stdev_norm")  # then per body
 CENTER_COLUMNS = ("center_fitness", "center_displacement_x")  # every [run] center_every generations, else empty
+DRAWN_COLUMN = "drawn"  # with [run] bodies_per_generation: the generation's bodies, space-separated
 
 
 def best_at_file(generation: int) -> str:
     return f"best_gen{generation}.json"
 
 
-def csv_columns(body_names: list[str]) -> list[str]:
+def csv_columns(body_names: list[str], slots: int | None = None) -> list[str]:
+    """The header: per training body B its B_term columns; with bodies drawn per generation
+    (``slots`` of them), ``drawn`` (their names) and slotI_term for the I-th drawn body."""
     columns = list(SUMMARY_COLUMNS)
-    for name in body_names:
-        columns += [f"{name}_{term}" for term in LOGGED_TERMS]
+    if slots:
+        columns.append(DRAWN_COLUMN)
+        for slot in range(1, slots + 1):
+            columns += [f"slot{slot}_{term}" for term in LOGGED_TERMS]
+    else:
+        for name in body_names:
+            columns += [f"{name}_{term}" for term in LOGGED_TERMS]
     return columns + [*CENTER_COLUMNS, "wall_seconds", "floor_episodes"]
 
 
-def csv_row(stats: GenerationStats, body_names: list[str]) -> list[str]:
+def csv_row(stats: GenerationStats, body_names: list[str], slots: int | None = None) -> list[str]:
     # repr: the shortest text that reads back as the same float, so equal runs give equal files.
     row = [str(stats.generation)] + [repr(v) for v in (stats.best, stats.median, stats.mean, stats.worst,
                                                        stats.best_ever, stats.stdev_norm)]
-    for name in body_names:
+    if slots:
+        row.append(" ".join(stats.bodies))
+    for name in stats.bodies if slots else body_names:
         row += [repr(stats.best_solution.terms[name][term]) for term in LOGGED_TERMS]
     measure = stats.center_measure
     if measure is None:
@@ -197,7 +207,7 @@ class RunDirectory(Observer):
 
     def record(self, stats: GenerationStats) -> None:
         """Write one finished generation: its CSV row (on disk before returning), the best files."""
-        row = csv_row(stats, self.body_names)
+        row = csv_row(stats, self.body_names, self.config.run.bodies_per_generation or None)
         self.rows.append(row)
         with open(self.path / CSV_FILE, "a", newline="") as stream:
             csv.writer(stream).writerow(row)
@@ -270,7 +280,7 @@ class RunDirectory(Observer):
     def _rewrite_csv(self) -> None:
         text = io.StringIO(newline="")
         writer = csv.writer(text)
-        columns = csv_columns(self.body_names)
+        columns = csv_columns(self.body_names, self.config.run.bodies_per_generation or None)
         writer.writerow(columns)
         writer.writerows(_padded(row, len(columns)) for row in self.rows)
         atomic_write_text(self.path / CSV_FILE, text.getvalue())

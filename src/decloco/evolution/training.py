@@ -38,6 +38,7 @@ from decloco.simulation.perturbation import DEFAULT_SIGMA, episode_perturbations
 STATE_VERSION = 1
 BODY_DRAW_STREAM = 0x626F6479  # the body schedule's own stream of the run's seed ("body")
 SELECTION_STREAM = 0x73656C65  # the draws of centre checks and of the final selection ("sele")
+MEASURED_BODIES = 16  # at most this many of a pool's bodies in the centre checks and the selection
 
 # EvoTorch logs every constructor decision at INFO; a training run has its own progress display.
 logging.getLogger("evotorch").setLevel(logging.WARNING)
@@ -97,7 +98,7 @@ class Training:
         np.random.seed(seed % 2**32)
         torch.manual_seed(seed)
         bodies = config.bodies()
-        schedule = BodySchedule([body.name for body in bodies], None, seed)
+        schedule = BodySchedule([body.name for body in bodies], run.bodies_per_generation or None, seed)
         problem = LocomotionProblem(
             controller=config.controller(), bodies=bodies, slots=schedule.slots, simulation=config.simulation,
             fitness=config.fitness, initial_bounds=(config.optimizer.init_low, config.optimizer.init_high),
@@ -170,6 +171,7 @@ class Training:
             wall_seconds=seconds,
             floor_episodes=int(diverged.sum()),
             physics_steps=len(fitness) * len(self.plan.bodies) * self.config.fitness.repeats * self.config.simulation.steps,
+            bodies=self.plan.bodies,
             center=center(self.searcher),
         )
 
@@ -186,16 +188,28 @@ class Training:
         repeats = self.config.run.select_repeats
         engine = self.problem.engine()
         key = (self.config.run.seed, SELECTION_STREAM)
-        noise = [episode_perturbations(robot.body.name, robot.num_hinges, self.config.simulation.num_controls, sigma,
-                                       key, repeats, len(params)) for robot in engine.robots]
+        robots = {robot.body.name: robot for robot in engine.robots}
+        names = self.measured_bodies()
+        noise = [episode_perturbations(name, robots[name].num_hinges, self.config.simulation.num_controls, sigma,
+                                       key, repeats, len(params)) for name in names]
         evaluation = evaluate(engine, self.problem.controller, params, self.config.fitness, repeats=repeats,
-                              target_noise=noise)
+                              target_noise=noise, bodies=names)
         bodies = {
             name: {term: [np.quantile(episodes[term], q, axis=1).tolist() for q in (0.5, 0.1, 0.9)]
                    for term in ("displacement_x", "fitness")}
             for name, episodes in evaluation.per_episode.items()
         }
         return PerturbedMeasure(fitness=evaluation.fitness, bodies=bodies, repeats=repeats, perturbation=sigma)
+
+    def measured_bodies(self) -> list[str]:
+        """The bodies the centre and the candidates are measured on: the whole pool, or for a pool
+        of more than MEASURED_BODIES a fixed draw of that many from the run's seed (its own stream)."""
+        pool = self.schedule.pool
+        if len(pool) <= MEASURED_BODIES:
+            return list(pool)
+        drawn = np.random.default_rng([self.config.run.seed, SELECTION_STREAM]).choice(
+            len(pool), size=MEASURED_BODIES, replace=False)
+        return [pool[index] for index in sorted(drawn)]
 
     def select(self) -> Selection:
         """Measure the centre and the best samples seen; the best perturbed training fitness wins."""

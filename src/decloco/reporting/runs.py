@@ -22,7 +22,7 @@ import numpy as np
 from decloco.controllers import Controller, read_params
 from decloco.errors import UserError
 from decloco.evolution.config import config_from_dict, read_toml
-from decloco.evolution.rundir import BEST_FILE, CONFIG_FILE, CSV_FILE, SUMMARY_COLUMNS
+from decloco.evolution.rundir import BEST_FILE, CONFIG_FILE, CSV_FILE, DRAWN_COLUMN, SUMMARY_COLUMNS
 from decloco.fitness import FitnessConfig
 from decloco.simulation import SimulationConfig
 from decloco.userfiles import read_user_text
@@ -94,7 +94,8 @@ def load_run(path: str | Path) -> Run:
 
 
 def read_generations(path: str | Path) -> dict[str, np.ndarray]:
-    """Every column of a generations.csv as float arrays ('generation' as int); at least one row."""
+    """Every column of a generations.csv as float arrays ('generation' as int, 'drawn' as the
+    tuples of body names each generation ran on); at least one row."""
     path = Path(path)
     if not path.exists() and not path.is_symlink():
         raise UserError(f"{path.parent}: not a run directory (no {path.name})")
@@ -107,7 +108,7 @@ def read_generations(path: str | Path) -> dict[str, np.ndarray]:
     missing = [name for name in REQUIRED_COLUMNS if name not in header]
     if missing:
         raise UserError(f"{path}: not a generations log (missing column {', '.join(missing)})")
-    rows, row_lines = [], []
+    rows, row_lines, drawn = [], [], []
     for line, row in enumerate(reader, start=2):
         if not row or all(not cell.strip() for cell in row):
             continue
@@ -115,6 +116,10 @@ def read_generations(path: str | Path) -> dict[str, np.ndarray]:
             raise UserError(f"{path}: line {line} has {len(row)} fields, the header has {len(header)}")
         values = []
         for name, cell in zip(header, row):
+            if name == DRAWN_COLUMN:
+                drawn.append(tuple(cell.split()))
+                values.append(math.nan)
+                continue
             try:
                 values.append(float(cell) if cell.strip() else math.nan)
             except ValueError:
@@ -133,6 +138,10 @@ def read_generations(path: str | Path) -> dict[str, np.ndarray]:
     if not np.all(np.isfinite(generation)) or np.any(generation != np.round(generation)):
         raise UserError(f"{path}: column generation must hold whole numbers")
     columns["generation"] = generation.astype(np.int64)
+    if DRAWN_COLUMN in columns:
+        columns[DRAWN_COLUMN] = np.empty(len(drawn), dtype=object)
+        for index, bodies in enumerate(drawn):  # one tuple per generation, not a 2-D array of names
+            columns[DRAWN_COLUMN][index] = bodies
     return columns
 
 
