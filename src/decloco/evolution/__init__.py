@@ -1,4 +1,4 @@
-"""Training: EvoTorch PGPE with ClipUp on the batched engine, run directories, presets.
+"""Training: EvoTorch's PGPE + ClipUp (or SNES, CMA-ES) on the batched engine, run directories, presets.
 
 The settings (``config``) and the records a run reports (``records``) load without torch and
 EvoTorch; everything else is loaded on first use, so a command line starts quickly.
@@ -9,11 +9,12 @@ from __future__ import annotations
 import importlib
 
 from decloco.evolution.config import PRESETS, Config, OptimizerConfig, RunConfig, config_from_dict, load_config
-from decloco.evolution.records import GenerationStats, Observer, RunInfo, Solution
+from decloco.evolution.records import GenerationStats, Observer, PerturbedMeasure, RunInfo, Selection, Solution
 
 _LAZY = {
     "LocomotionProblem": "decloco.evolution.problem",
-    "TERMS": "decloco.evolution.problem",
+    "EVAL_DATA_TERMS": "decloco.evolution.problem",
+    "GenerationPlan": "decloco.evolution.problem",
     "Training": "decloco.evolution.training",
     "train": "decloco.evolution.runner",
     "resume": "decloco.evolution.runner",
@@ -36,7 +37,7 @@ def config_from_params_metadata(metadata: dict) -> Config:
 
 
 __all__ = [
-    "PRESETS", "Config", "GenerationStats", "LocomotionProblem", "Observer", "OptimizerConfig", "RunConfig",
-    "RunInfo", "Solution", "TERMS", "Training", "config_from_dict", "config_from_params_metadata",
-    "load_config", "resume", "train",
+    "EVAL_DATA_TERMS", "PRESETS", "Config", "GenerationPlan", "GenerationStats", "LocomotionProblem", "Observer",
+    "OptimizerConfig", "PerturbedMeasure", "RunConfig", "RunInfo", "Selection", "Solution", "Training",
+    "config_from_dict", "config_from_params_metadata", "load_config", "resume", "train",
 ]
