@@ -124,3 +124,18 @@ def test_selection_picks_the_candidate_with_the_best_perturbed_fitness(run_cli, 
     with Training.start(config, threads=1, actors=0) as training:
         measure = training.measure(np.asarray(best["params"])[None])
     assert float(measure.fitness[0]) == best["fitness"]
+
+
+def test_compare_reports_the_perturbed_median_and_deterministic_the_single_episode(run_cli, tmp_path):
+    out = tmp_path / "run"
+    assert run_cli("train", "--preset", "smoke", "--generations", "1", "--out", str(out))[0] == 0
+    code, stdout, err = run_cli("compare", str(out), "--bodies", "spider", "--repeats", "4", "--json")
+    assert code == 0, err
+    (summary,) = json.loads(stdout)["runs"]
+    assert summary["repeats"] == 4 and summary["perturb"] == 1e-4
+    assert summary["displacement_x_p10"]["spider"] <= summary["displacement_x"]["spider"] \
+        <= summary["displacement_x_p90"]["spider"]
+    code, stdout, _ = run_cli("compare", str(out), "--bodies", "spider", "--deterministic", "--json")
+    single = json.loads(stdout)["runs"][0]["displacement_x"]["spider"]
+    code, stdout, _ = run_cli("evaluate", str(out), "--bodies", "spider", "--deterministic", "--json")
+    assert single == json.loads(stdout)["bodies"]["spider"]["displacement_x"][0]
