@@ -139,3 +139,16 @@ def test_compare_reports_the_perturbed_median_and_deterministic_the_single_episo
     single = json.loads(stdout)["runs"][0]["displacement_x"]["spider"]
     code, stdout, _ = run_cli("evaluate", str(out), "--bodies", "spider", "--deterministic", "--json")
     assert single == json.loads(stdout)["bodies"]["spider"]["displacement_x"][0]
+
+
+def test_perturbed_figures_draw_medians_with_p10_p90_bars():
+    from decloco.reporting import figures
+
+    controller = make_controller("decloco")
+    report = evaluate_solutions(controller, random_params(controller, 1, 5), BODIES, simulation=SHORT, repeats=5,
+                                perturb=1e-4)
+    figure = figures.displacement_figure(report, "t")
+    bars = figure.axes[0].patches
+    heights = [bar.get_height() for bar in bars[:2]]
+    assert heights == [float(report.bodies[name].median("displacement_x")[0]) for name in ("spider", "gecko")]
+    assert "p10 to p90 over 5 perturbed episodes" in figure.axes[0].get_ylabel()

@@ -7,12 +7,14 @@ from pathlib import Path
 import click
 
 from decloco.atomic import output_target
+from decloco.cli.evaluate import DEFAULT_REPEATS
 from decloco.cli.options import SEED, FloatRange, IntRange, every_core_if_zero, threads_option
 from decloco.errors import UserError
 from decloco.limits import check_batch
 from decloco.reporting import figures
 from decloco.reporting.evaluation import evaluate_solutions, select_bodies
 from decloco.reporting.runs import load_run
+from decloco.simulation.perturbation import DEFAULT_SIGMA
 
 
 def register(cli: click.Group) -> None:
@@ -23,14 +25,18 @@ def register(cli: click.Group) -> None:
 @click.argument("runs", nargs=-1, required=True, metavar="RUN_DIR...")
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), default=Path("figures"),
               show_default=True, help="Folder for the figures: one subfolder per run, Fig. 8 at the top.")
-@click.option("--repeats", type=IntRange(min=1), default=3, show_default=True,
-              help="Episodes per body behind the error bars of Fig. 7a.")
-@click.option("--noise", type=FloatRange(min=0.0), metavar="SIGMA", help="Evaluate with random yaw and N(0, SIGMA) target noise.")
-@click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of --noise.")
+@click.option("--repeats", type=IntRange(min=1), default=None,
+              help=f"Perturbed episodes per body behind Figs. 7a, 7b and the displacements (default {DEFAULT_REPEATS}).")
+@click.option("--perturb", type=FloatRange(min=0.0), default=None, metavar="SIGMA",
+              help=f"σ of the micro-perturbation (default {DEFAULT_SIGMA:g} rad).")
+@click.option("--deterministic", is_flag=True, help="The single unperturbed episode instead (bars: mean ± sd).")
+@click.option("--noise", type=FloatRange(min=0.0), metavar="SIGMA",
+              help="Instead of the perturbation: random yaw and N(0, SIGMA) target noise.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the perturbation's or the noise's draws.")
 @click.option("--bodies", default="all", show_default=True, metavar="train|test|all|NAME,...",
               help="Bodies that best.json is re-run on (Fig. 7a keeps the training and test ones).")
 @threads_option()
-def plot(runs, out, repeats, noise, seed, bodies, threads) -> None:
+def plot(runs, out, repeats, perturb, deterministic, noise, seed, bodies, threads) -> None:
     """The paper's figures: fitness kinetics, per-body fitness, training vs test, ablations.
 
     Per run: fitness kinetics (Figure 6), per-body fitness (7a), training vs test boxplots (7b)
@@ -39,12 +45,16 @@ def plot(runs, out, repeats, noise, seed, bodies, threads) -> None:
     Figures 7a, 7b and the displacement chart re-run each run's best.json on every body.
     """
     threads = every_core_if_zero(threads)
+    if (deterministic or noise is not None) and perturb is not None:
+        raise UserError("--perturb is the default measure: it goes with neither --deterministic nor --noise")
+    repeats = repeats or (1 if deterministic else DEFAULT_REPEATS)
+    perturb = None if deterministic or noise is not None else (DEFAULT_SIGMA if perturb is None else perturb)
     # Everything is checked before the first figure is written: runs, bodies, the output folder.
     loaded = [load_run(path) for path in runs]
     chosen = [select_bodies(bodies, run.best.training_bodies) for run in loaded]
     for run, selected in zip(loaded, chosen):
         check_batch(repeats, run.best.simulation.num_controls, [body.num_hinges for body in selected],
-                    copies=1 if noise is None else 2)
+                    copies=1 if noise is None and perturb is None else 2)
     folders = _unique_names([run.name for run in loaded])
     _check_folder(out)
     for folder in folders:
@@ -56,7 +66,7 @@ def plot(runs, out, repeats, noise, seed, bodies, threads) -> None:
         report = evaluate_solutions(
             best.controller, best.params[None], selected,
             simulation=best.simulation, fitness=best.fitness, training=best.training_bodies,
-            repeats=repeats, noise=noise, seed=seed, threads=threads,
+            repeats=repeats, noise=noise, perturb=perturb, seed=seed, threads=threads,
         )
         written += figures.save_figure(figures.kinetics_figure(run.generations, f"Fitness kinetics: {label}"),
                                        out / folder / "fig6_kinetics")

@@ -59,18 +59,30 @@ def ablation_figure(curves: Sequence[tuple[str, str, dict[str, np.ndarray]]]) ->
     return figure
 
 
+def _bars(report: Report, term: str) -> tuple[list[float], object, str]:
+    """(bar heights, error bars, what they are) per body: with perturbed repeats the median and
+    p10 to p90, otherwise the mean and one standard deviation over the repeats."""
+    bodies = list(report.bodies.values())
+    if report.perturb is not None:
+        medians = np.array([body.median(term).mean() for body in bodies])
+        low = np.array([body.quantile(term, 0.1).mean() for body in bodies])
+        high = np.array([body.quantile(term, 0.9).mean() for body in bodies])
+        return list(medians), np.vstack([medians - low, high - medians]), f"median, p10 to p90 over {report.repeats} perturbed episodes"
+    return ([body.mean(term).mean() for body in bodies], [body.spread(term).mean() for body in bodies],
+            f"mean ± sd over {report.repeats} repeats")
+
+
 def per_body_figure(report: Report, title: str) -> Figure:
-    """Fig. 7a: fitness per body (mean over repeats), error bars one standard deviation over repeats."""
+    """Fig. 7a: fitness per body, error bars over the repeats (see ``_bars``)."""
     bodies = list(report.bodies.values())
     figure, axes = _figure(width=max(6.4, 0.5 * len(bodies) + 2))
-    means = [body.mean("fitness").mean() for body in bodies]
-    spreads = [body.spread("fitness").mean() for body in bodies]
-    axes.bar(range(len(bodies)), means, yerr=spreads, capsize=4,
+    heights, errors, what = _bars(report, "fitness")
+    axes.bar(range(len(bodies)), heights, yerr=errors, capsize=4,
              color=[GROUP_COLOURS[body.group] for body in bodies], edgecolor="black", linewidth=0.5)
     axes.axhline(0.0, color="black", linewidth=0.6)
     axes.set_xticks(range(len(bodies)), [body.name for body in bodies], rotation=45 if len(bodies) > 8 else 0,
                     ha="right" if len(bodies) > 8 else "center")
-    axes.set(xlabel="body", ylabel=f"fitness (mean ± sd over {report.repeats} repeats)", title=title)
+    axes.set(xlabel="body", ylabel=f"fitness ({what})", title=title)
     _group_legend(axes, {body.group for body in bodies})
     return figure
 
@@ -99,16 +111,18 @@ def groups_figure(report: Report, title: str) -> Figure:
 
 
 def displacement_figure(report: Report, title: str) -> Figure:
-    """Forward (x) displacement of every evaluated body, error bars over repeats, coloured by set."""
+    """Forward (x) displacement of every evaluated body, error bars over repeats (see ``_bars``), coloured by set."""
     bodies = list(report.bodies.values())
     figure, axes = _figure(width=max(6.4, 0.45 * len(bodies) + 2))
-    means = [body.mean("displacement_x").mean() for body in bodies]
-    spreads = [body.spread("displacement_x").mean() for body in bodies]
-    axes.bar(range(len(bodies)), means, yerr=spreads, capsize=3,
+    heights, errors, what = _bars(report, "displacement_x")
+    axes.bar(range(len(bodies)), heights, yerr=errors, capsize=3,
              color=[GROUP_COLOURS[body.group] for body in bodies], edgecolor="black", linewidth=0.5)
     axes.axhline(0.0, color="black", linewidth=0.6)
     axes.set_xticks(range(len(bodies)), [body.name for body in bodies], rotation=60, ha="right")
-    axes.set(xlabel="body", ylabel=f"forward displacement in {report.simulation.seconds:g} s (m)", title=title)
+    ylabel = f"forward displacement in {report.simulation.seconds:g} s (m)"
+    if report.perturb is not None:
+        ylabel += f"\n{what}"
+    axes.set(xlabel="body", ylabel=ylabel, title=title)
     _group_legend(axes, {body.group for body in bodies})
     return figure
 
