@@ -15,6 +15,7 @@ title = "Smoke study"
 machine = "the test machine"
 goal = "decloco"
 paper = "paper"
+repeats = 4
 
 [[group]]
 name = "decloco"
@@ -60,7 +61,7 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
                                    "--models", str(models), "--threads", "2")
     assert code == 0, stderr
     text = out.read_text()
-    for heading in ("## The goal", "## All bodies", "## Training vs test bodies", "## Generalist vs specialist",
+    for heading in ("## The goal", "## How much was luck", "## All bodies", "## Training vs test bodies", "## Generalist vs specialist",
                     "## Ablation", "## Fitness study", "## Compute", "## Which of the paper's claims hold"):
         assert heading in text
     assert sum(line.startswith("| spider | ") for line in text.splitlines()) == 1 and "| babyb | test |" in text
@@ -88,10 +89,11 @@ def test_report_numbers_are_the_runs_re_run(run_cli, study_dir, tmp_path):
     """The goal table's dx equals `decloco evaluate` of the shipped model."""
     out, models = tmp_path / "results.md", tmp_path / "models"
     assert run_cli("report", str(study_dir / "study.toml"), "--out", str(out), "--models", str(models))[0] == 0
-    code, stdout, _ = run_cli("evaluate", str(models / "decloco.json"), "--bodies", "babya,gecko", "--deterministic",
+    code, stdout, _ = run_cli("evaluate", str(models / "decloco.json"), "--bodies", "babya,gecko", "--repeats", "4",
                               "--json")
     assert code == 0
-    bodies = json.loads(stdout)["bodies"]
+    bodies = {name: {"displacement_x": body["median"]["displacement_x"]}
+              for name, body in json.loads(stdout)["bodies"].items()}  # the report's numbers are medians
     goal_rows = out.read_text().split("## The goal", 1)[1].split("## Figures", 1)[0]
     values = [line for line in goal_rows.splitlines() if line.startswith("| +") or line.startswith("| -")][0]
     cells = [cell.strip() for cell in values.strip("|").split("|")]

@@ -6,6 +6,9 @@
     machine = "2 cores (Intel Xeon, shared), MuJoCo 4.0.1"
     goal = "decloco"                # the shipped group whose model the goal is checked on
     paper = "decloco-paper"         # optional: the group trained with the paper's exact formulation
+    repeats = 16                    # optional: episodes per (run, body) in the re-runs (default 16)
+    perturb = 1e-4                  # optional: their micro-perturbation's σ (default 1e-4; 0: one
+                                    # deterministic episode, with repeats = 1)
 
     [[group]]
     name = "decloco"                # shipped: models/decloco.json from its best seed
@@ -25,11 +28,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from decloco.errors import UserError
+from decloco.limits import MAX_PERTURBATION, MAX_REPEATS
 from decloco.reporting.runs import Run, load_run
+from decloco.simulation.perturbation import DEFAULT_SIGMA
 from decloco.userfiles import read_user_text
 
 ROLES = ("shipped", "baseline", "specialist", "calibration")
-TOP_KEYS = ("title", "machine", "goal", "paper", "group")
+TOP_KEYS = ("title", "machine", "goal", "paper", "repeats", "perturb", "group")
+DEFAULT_REPEATS = 16
 GROUP_KEYS = ("name", "role", "label", "runs", "note")
 PLAIN_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]*")
 
@@ -52,6 +58,8 @@ class Manifest:
     goal: str
     paper: str | None
     groups: tuple[GroupEntry, ...]
+    repeats: int = DEFAULT_REPEATS  # episodes per (run, body) in the re-runs
+    perturb: float | None = DEFAULT_SIGMA  # their micro-perturbation; None: one deterministic episode
 
 
 def read_manifest(path: str | Path) -> Manifest:
@@ -82,8 +90,15 @@ def read_manifest(path: str | Path) -> Manifest:
     paper = document.get("paper")
     if paper is not None and paper not in names:
         raise UserError(f"{path}: paper {paper!r} is not the name of a group")
+    repeats, perturb = document.get("repeats", DEFAULT_REPEATS), document.get("perturb", DEFAULT_SIGMA)
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or not 1 <= repeats <= MAX_REPEATS:
+        raise UserError(f"{path}: repeats must be a whole number from 1 to {MAX_REPEATS}, got {repeats!r}")
+    if isinstance(perturb, bool) or not isinstance(perturb, (int, float)) or not 0 <= perturb <= MAX_PERTURBATION:
+        raise UserError(f"{path}: perturb must be a σ from 0 (deterministic) to {MAX_PERTURBATION} rad, got {perturb!r}")
+    if perturb == 0 and repeats > 1:
+        raise UserError(f"{path}: repeats = {repeats} needs perturb > 0: unperturbed episodes repeat exactly")
     return Manifest(str(document.get("title", "Reproduction study")), str(document.get("machine", "not recorded")),
-                    goal, paper, tuple(groups))
+                    goal, paper, tuple(groups), repeats=repeats, perturb=float(perturb) or None)
 
 
 def _group(entry, where: str, folder: Path, taken: set[str]) -> GroupEntry:

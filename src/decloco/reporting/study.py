@@ -20,6 +20,7 @@ import numpy as np
 from decloco.atomic import atomic_write_bytes, atomic_write_text
 from decloco.controllers import write_params
 from decloco.evolution.rundir import CSV_FILE
+from decloco.fitness import solution_fitness
 from decloco.reporting import figures, markdown
 from decloco.reporting.claims import SIX
 from decloco.reporting.evaluation import Report, evaluate_solutions, select_bodies
@@ -40,13 +41,20 @@ class RunResult:
 
     @property
     def training_fitness(self) -> float:
-        return float(self.run.generations["best_ever"][-1])
+        """On perturbed re-runs: the run's aggregate over its training bodies of each body's mean
+        perturbed fitness; on deterministic ones: the best fitness the run logged."""
+        if self.report.perturb is None:
+            return float(self.run.generations["best_ever"][-1])
+        training = [name for name in self.report.bodies if self.report.bodies[name].group == "train"]
+        return float(solution_fitness([self.report.bodies[name].mean("fitness") for name in training],
+                                      self.run.best.fitness)[0])
 
     def displacement(self, body: str) -> float:
-        return float(self.report.bodies[body].mean("displacement_x")[0])
+        """The median dx over the re-run's episodes (the single episode's, unperturbed)."""
+        return float(self.report.bodies[body].median("displacement_x")[0])
 
     def fitness(self, body: str) -> float:
-        return float(self.report.bodies[body].mean("fitness")[0])
+        return float(self.report.bodies[body].median("fitness")[0])
 
 
 @dataclass
@@ -61,7 +69,8 @@ class Group:
 
     @property
     def selected(self) -> RunResult:
-        """The seed with the highest training fitness: chosen without looking at the test bodies."""
+        """The seed with the highest training fitness (perturbed, when the study re-runs perturbed
+        episodes): chosen without looking at the test bodies."""
         return max(self.runs, key=lambda result: result.training_fitness)
 
     def mean_displacement(self, body: str) -> float:
@@ -78,6 +87,9 @@ class Study:
     groups: list[Group]
     bodies: list[str]
     paper: str | None = None
+    repeats: int = 1
+    perturb: float | None = None
+    deterministic: dict[str, dict[str, float]] = field(default_factory=dict)  # shipped group -> body -> dx
 
     def group(self, name: str) -> Group | None:
         return next((group for group in self.groups if group.name == name), None)
@@ -100,10 +112,21 @@ def load_study(manifest: str | Path, *, threads: int | None = None) -> Study:
             best = run.best
             report = evaluate_solutions(best.controller, best.params[None], every_body,
                                         simulation=best.simulation, fitness=best.fitness,
-                                        training=best.training_bodies, threads=threads)
+                                        training=best.training_bodies, repeats=entries.repeats,
+                                        perturb=entries.perturb, threads=threads)
             group.runs.append(RunResult(run, report))
         groups.append(group)
-    return Study(entries.title, entries.machine, entries.goal, groups, bodies, paper=entries.paper)
+    study = Study(entries.title, entries.machine, entries.goal, groups, bodies, paper=entries.paper,
+                  repeats=entries.repeats, perturb=entries.perturb)
+    if study.perturb is not None:  # how much was luck: the single unperturbed episode of each shipped model
+        six = [body for body in every_body if body.name in SIX]
+        for group in study.role("shipped"):
+            best = group.selected.run.best
+            single = evaluate_solutions(best.controller, best.params[None], six, simulation=best.simulation,
+                                        fitness=best.fitness, training=best.training_bodies, threads=threads)
+            study.deterministic[group.name] = {name: float(body.mean("displacement_x")[0])
+                                               for name, body in single.bodies.items()}
+    return study
 
 
 def ship_models(study: Study, models: Path) -> list[Path]:
