@@ -247,10 +247,12 @@ class Training:
             raise ValueError(f"checkpoint state version {state.get('version')!r}, expected {STATE_VERSION}")
         restore_searcher(self.searcher, self.problem, state)
         self.problem.generator.set_state(state["problem_generator"])
-        if "body_schedule" in state:  # checkpoints from before body schedules drew nothing
+        if "body_schedule" in state:
             self.schedule.restore(state["body_schedule"])
             self.plan = state["plan"]
             self.top_samples = state["top_samples"]
+        else:  # a checkpoint from before body schedules (they drew nothing) and candidate lists
+            self.top_samples = [] if state["best"] is None else [state["best"]][: max(0, self.config.run.candidates - 1)]
         torch.set_rng_state(state["torch_rng"])
         np.random.set_state(state["numpy_rng"])
         random.setstate(state["python_rng"])
