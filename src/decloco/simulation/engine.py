@@ -219,6 +219,7 @@ class Engine:
         models = [model] * episodes
         warmstart = np.zeros((episodes, model.nv))
         qvel = slice(1 + model.nq, 1 + model.nq + model.nv)  # state = [time, qpos, qvel, ...]
+        dt = model.opt.timestep
         buffers: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         observation = np.empty((episodes, hinges, STATE_SIZE))
         x = np.empty((episodes, hinges, controller.neighbours + 1, STATE_SIZE))
@@ -256,11 +257,10 @@ class Engine:
             done += nstep
             previous_qvel = state_out[:, -2, qvel] if nstep > 1 else state[:, qvel]
             np.subtract(state_out[:, -1, qvel], previous_qvel, out=warmstart)
-            warmstart /= model.opt.timestep
+            warmstart /= dt
             np.copyto(state, state_out[:, -1])
             sensors = sensor_out[:, -1]
             # MuJoCo resets an episode whose acceleration blew up (its clock restarts at 0).
-            dt = model.opt.timestep
             broken = ~np.isfinite(state).all(axis=1) | (np.abs(state[:, 0] - done * dt) > dt / 2)
             if broken.any():
                 diverged |= broken
