@@ -16,6 +16,7 @@ machine = "the test machine"
 goal = "decloco"
 paper = "paper"
 repeats = 4
+transfer = "generated:3:9"
 
 [[group]]
 name = "decloco"
@@ -32,6 +33,11 @@ runs = ["scn0-s0"]
 name = "paper"
 role = "baseline"
 runs = ["paper-s0"]
+
+[[group]]
+name = "decloco-before"
+role = "previous"
+runs = ["decloco-s0"]
 
 [[group]]
 name = "specialist-gecko"
@@ -61,17 +67,31 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
                                    "--models", str(models), "--threads", "2")
     assert code == 0, stderr
     text = out.read_text()
-    for heading in ("## The goal", "## How much was luck", "## All bodies", "## Training vs test bodies", "## Generalist vs specialist",
-                    "## Ablation", "## Fitness study", "## Compute", "## Which of the paper's claims hold"):
+    for heading in ("## The goal", "## How much was luck", "## All bodies", "## Training vs test bodies",
+                    "## Transfer to held-out bodies", "## Generalist vs specialist", "## Ablation", "## Fitness study",
+                    "## Compute", "## Which of the paper's claims hold"):
         assert heading in text
+    luck = text.split("## How much was luck", 1)[1].split("## Figures", 1)[0]
+    assert "| decloco | this one |" in luck and "| decloco-before | previous |" in luck
+    transfer = text.split("## Transfer to held-out bodies", 1)[1].split("##", 1)[0]
+    assert "3 bodies nobody trained on (`generated:3:9`)" in transfer
+    assert sum(line.startswith(("| decloco |", "| scn0 |")) for line in transfer.splitlines()) == 2
+    assert "95 % percentile bootstrap interval over seeds" in text
     assert sum(line.startswith("| spider | ") for line in text.splitlines()) == 1 and "| babyb | test |" in text
     figures = sorted(p.name for p in (tmp_path / "docs" / "results").iterdir())
-    assert "fig8_ablation.png" in figures and "displacement_decloco.png" in figures
+    assert {"fig8_ablation.png", "displacement_decloco.png", "transfer_held_out.png"} <= set(figures)
     for name in figures:
         assert f"(results/{name})" in text
-    # Shipped: the seed with the higher training fitness, its log beside it, evaluable as a params file.
+    # Shipped: the seed with the higher perturbed training fitness (as `evaluate --repeats 4` of
+    # its best.json on its training bodies measures it), its log beside it, evaluable as a params file.
     logs = {seed: (study_dir / f"decloco-s{seed}" / "generations.csv").read_text() for seed in (0, 1)}
-    finals = {seed: float(log.strip().splitlines()[-1].split(",")[5]) for seed, log in logs.items()}
+    finals = {}
+    for seed in (0, 1):
+        code, stdout, _ = run_cli("evaluate", str(study_dir / f"decloco-s{seed}" / "best.json"), "--bodies", "train",
+                                  "--repeats", "4", "--json")
+        assert code == 0
+        finals[seed] = json.loads(stdout)["fitness"][0]
+    assert finals[0] != finals[1]
     chosen = max(finals, key=finals.get)
     assert (models / "decloco.generations.csv").read_text() == logs[chosen]
     controller, params, metadata = read_params(models / "decloco.json")
@@ -109,6 +129,10 @@ def test_report_numbers_are_the_runs_re_run(run_cli, study_dir, tmp_path):
     ('goal = "a"\npaper = "p"\n[[group]]\nname = "a"\nruns = ["decloco-s0"]\n', "paper 'p' is not the name of a group"),
     ('colour = 1\n', "unknown key 'colour'"),
     ('[[group\n', "not valid TOML"),
+    ('transfer = 3\n[[group]]\nname = "decloco"\nrole = "shipped"\nruns = ["decloco-s0"]\n', "transfer must be a body set"),
+    ('transfer = "generated:x"\n[[group]]\nname = "decloco"\nrole = "shipped"\nruns = ["decloco-s0"]\n', "transfer: "),
+    ('transfer = "test"\n[[group]]\nname = "decloco"\nrole = "shipped"\nruns = ["gecko-s0"]\n',
+     "decloco trained on 'gecko', so it is not held out"),
 ])
 def test_a_bad_manifest_is_one_line_and_writes_nothing(run_cli, study_dir, tmp_path, manifest, message):
     path = study_dir / f"bad-{abs(hash(manifest))}.toml"

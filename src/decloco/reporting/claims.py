@@ -11,13 +11,17 @@ import numpy as np
 
 from decloco.bodies import TEST_BODIES, TRAIN_BODIES
 from decloco.controllers import CONTROLLERS
-from decloco.reporting.statistics import cliffs_delta, cohens_d, generalisation_ratio
+from decloco.reporting.statistics import (
+    Interval, bootstrap_difference, bootstrap_mean, bootstrap_ratio, cliffs_delta, cohens_d, decide,
+    generalisation_ratio,
+)
 
 if TYPE_CHECKING:
     from decloco.reporting.study import Group, Study
 
 GOAL_DISTANCE_M = 0.25  # the issue's goal: every one of the six bodies moves this far along x
 GOAL_RATIO = 0.70  # ... and the test bodies' mean is at least this share of the training bodies'
+EQUIVALENCE_MARGIN_M = 0.10  # "barely matters": two controllers' all-body dx within this of each other
 SIX = (*TRAIN_BODIES, *TEST_BODIES)
 
 
@@ -65,7 +69,7 @@ class SpecialistGap:
     body: str
     specialist: str
     generalist: str
-    gap: float
+    gap: Interval  # specialist − generalist seed means and its bootstrap interval
 
 
 def goal_check(group: Group) -> GoalCheck:
@@ -101,6 +105,11 @@ def seed_means(group: Group, study: Study) -> list[float]:
     return [float(np.mean([r.displacement(b) for b in study.bodies])) for r in group.runs]
 
 
+def seed_values(group: Group, body: str) -> list[float]:
+    """Per seed, the dx of the seed's best solution on ``body``."""
+    return [result.displacement(body) for result in group.runs]
+
+
 def ablation_of(study: Study, ablates: str) -> Group | None:
     """The first shipped or baseline group whose controller leaves ``ablates`` out of DecLoco."""
     return next((group for group in study.role("shipped") + study.role("baseline")
@@ -108,57 +117,84 @@ def ablation_of(study: Study, ablates: str) -> Group | None:
                  and CONTROLLERS[group.runs[0].run.controller_name].ablates == ablates), None)
 
 
+def _bodies_text(intervals: dict[str, Interval]) -> str:
+    return ", ".join(f"{body} {interval.text()}" for body, interval in intervals.items())
+
+
 def paper_claims(study: Study) -> list[Claim]:
-    """The paper's claims, each answered from the study's numbers by a fixed rule."""
+    """The paper's claims, each decided over the seeds by a stated test: 95 % percentile bootstrap
+    intervals over seeds (statistics.py), 'undecided' where an interval straddles the threshold."""
     goal = study.group(study.goal)
-    check = goal_check(goal)
-    stats = train_test(goal)
     claims = []
-    train_dx = [goal.selected.displacement(body) for body in goal.selected.run.best.training_bodies]
+    training = goal.selected.run.best.training_bodies
+    walks = {body: bootstrap_mean(seed_values(goal, body)) for body in training}
     claims.append(Claim(
-        "One shared per-joint controller walks on every training body", f"each training body ≥ {GOAL_DISTANCE_M} m",
-        "holds" if min(train_dx) >= GOAL_DISTANCE_M else "does not hold",
-        f" for {goal.name}; the training bodies moved {min(train_dx):+.3f} to {max(train_dx):+.3f} m."))
-    ratio = stats.ratio
-    transfers = ratio >= GOAL_RATIO and all(check.displacement_x[b] >= GOAL_DISTANCE_M for b in TEST_BODIES)
+        "One shared per-joint controller walks on every training body",
+        f"the 95 % interval of each training body's seed-mean dx lies at or above {GOAL_DISTANCE_M} m",
+        decide(walks.values(), GOAL_DISTANCE_M),
+        f" for {goal.name} over {len(goal.runs)} seed(s), dx in m: {_bodies_text(walks)}."))
+    stats = train_test(goal)
+    test_bodies = [body for body in TEST_BODIES if body not in training]
+    tests = {body: bootstrap_mean(seed_values(goal, body)) for body in test_bodies}
+    ratio = bootstrap_ratio([np.mean([r.displacement(b) for b in test_bodies]) for r in goal.runs],
+                            [np.mean([r.displacement(b) for b in training]) for r in goal.runs])
+    verdicts = [decide(tests.values(), GOAL_DISTANCE_M), decide([ratio], GOAL_RATIO)]
+    transfer = next((v for v in verdicts if v.startswith("does not hold")), None) or next(
+        (v for v in verdicts if v != "holds"), "holds")
     claims.append(Claim(
         "It transfers zero-shot to unseen bodies",
-        f"both test bodies ≥ {GOAL_DISTANCE_M} m and test/train ≥ {GOAL_RATIO:.0%}",
-        "holds" if transfers else "does not hold",
-        f"; over {len(goal.runs)} seed(s) the test bodies reach {percent(ratio)} of the training bodies' mean dx "
-        f"(Cohen's d {number(stats.d_dx)}, Cliff's δ {number(stats.delta_dx)})."))
+        f"the 95 % intervals of both test bodies' seed-mean dx at or above {GOAL_DISTANCE_M} m and of the "
+        f"test/train ratio at or above {GOAL_RATIO:.0%}",
+        transfer,
+        f"; {_bodies_text(tests)}; test/train {ratio.text('.0%')} "
+        f"(pooled: Cohen's d {number(stats.d_dx)}, Cliff's δ {number(stats.delta_dx)})."))
     without_neighbours = ablation_of(study, "neighbours")
     if without_neighbours is not None:
-        ours, theirs = seed_means(goal, study), seed_means(without_neighbours, study)
-        spread = max(np.std(ours), np.std(theirs), 1e-9)
-        difference = float(np.mean(ours) - np.mean(theirs))
+        difference = bootstrap_difference(seed_means(goal, study), seed_means(without_neighbours, study))
         claims.append(Claim(
             "Neighbour inputs barely matter",
-            f"the mean all-body dx of {goal.name} and {without_neighbours.name} differ by at most twice the larger "
-            "seed standard deviation",
-            "holds" if abs(difference) <= 2 * spread else "does not hold",
-            f"; difference {difference:+.3f} m, seed sd {spread:.3f} m."))
+            f"the 95 % interval of the difference of seed means of all-body dx ({goal.name} − "
+            f"{without_neighbours.name}) lies within ±{EQUIVALENCE_MARGIN_M} m; it does not hold when the "
+            "interval excludes 0",
+            _equivalence(difference, EQUIVALENCE_MARGIN_M),
+            f"; difference {difference.text('+.3f')} m over {len(goal.runs)} and "
+            f"{len(without_neighbours.runs)} seeds."))
     mlp = ablation_of(study, "sinusoids")
     if mlp is not None:
-        ours, theirs = seed_means(goal, study), seed_means(mlp, study)
+        difference = bootstrap_difference(seed_means(goal, study), seed_means(mlp, study))
         claims.append(Claim(
-            "The SCN beats the MLP", "higher mean all-body dx over seeds",
-            "holds" if np.mean(ours) > np.mean(theirs) else "does not hold",
-            f"; {goal.name} {np.mean(ours):+.3f} m, {mlp.name} {np.mean(theirs):+.3f} m."))
+            "The SCN beats the MLP",
+            f"the 95 % interval of the difference of seed means of all-body dx ({goal.name} − {mlp.name}) "
+            "lies above 0",
+            decide([difference], 0.0),
+            f"; difference {difference.text('+.3f')} m over {len(goal.runs)} and {len(mlp.runs)} seeds."))
     paper = study.group(study.paper) if study.paper else None
     if paper is not None:
-        moved = [paper.selected.displacement(b) for b in SIX]
+        moved = {body: bootstrap_mean(np.abs(seed_values(paper, body))) for body in SIX}
+        verdict = decide(moved.values(), GOAL_DISTANCE_M).replace("does not hold", "does not walk")
         claims.append(Claim(
-            "The paper's exact fitness", f"|dx| ≥ {GOAL_DISTANCE_M} m on all six bodies",
-            "walks" if min(abs(v) for v in moved) >= GOAL_DISTANCE_M else "does not walk",
-            f": |dx| from {min(abs(v) for v in moved):.3f} to {max(abs(v) for v in moved):.3f} m.",
+            "The paper's exact fitness",
+            f"the 95 % interval of each of the six bodies' seed-mean |dx| at or above {GOAL_DISTANCE_M} m",
+            verdict.replace("holds", "walks"),
+            f": over {len(paper.runs)} seed(s), |dx| in m: {_bodies_text(moved)}.",
             qualifier="(3·dx² − M − σ_A, min) at this budget"))
     return claims
 
 
+def _equivalence(difference: Interval, margin: float) -> str:
+    """Equivalence within ±margin (the interval inside it), difference (the interval excludes 0),
+    else undecided; one seed: the point value against the margin, untested."""
+    if not difference.defined:
+        return ("holds" if abs(difference.value) <= margin else "does not hold") + " (one seed: untested)"
+    if -margin <= difference.low and difference.high <= margin:
+        return "holds"
+    return "does not hold" if difference.low > 0 or difference.high < 0 else "undecided"
+
+
 def specialist_gaps(study: Study) -> list[SpecialistGap]:
     goal = study.group(study.goal)
-    return [SpecialistGap(body, group.name, goal.name, group.mean_displacement(body) - goal.mean_displacement(body))
+    return [SpecialistGap(body, group.name, goal.name,
+                          bootstrap_difference(seed_values(group, body), seed_values(goal, body)))
             for group in study.role("specialist") for body in group.runs[0].run.best.training_bodies]
 
 

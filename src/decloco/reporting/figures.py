@@ -17,7 +17,7 @@ from matplotlib.patches import Patch
 
 from decloco.controllers import CONTROLLERS
 from decloco.atomic import atomic_output
-from decloco.reporting.evaluation import GROUP_TITLES, GROUPS, Report
+from decloco.reporting.evaluation import GROUP_TITLES, GROUPS, TRANSFER_THRESHOLDS_M, Report
 from decloco.reporting.runs import running_best, running_worst
 
 GROUP_COLOURS = {"train": "#1f77b4", "test": "#ff7f0e", "other": "#7f7f7f"}
@@ -124,6 +124,24 @@ def displacement_figure(report: Report, title: str) -> Figure:
         ylabel += f"\n{what}"
     axes.set(xlabel="body", ylabel=ylabel, title=title)
     _group_legend(axes, {body.group for body in bodies})
+    return figure
+
+
+def transfer_histogram(models: dict[str, tuple[str, Sequence[float]]], body_set: str) -> Figure:
+    """Each model's median dx on every held-out body, one outlined histogram per model on shared
+    bins, with the transfer thresholds marked. models: name -> (controller name, per-body dx)."""
+    figure, axes = _figure()
+    values = np.concatenate([np.asarray(dx, dtype=float) for _, dx in models.values()])
+    bins = np.linspace(min(values.min(), -0.1), max(values.max(), 0.3), 25)
+    for name, (controller, dx) in models.items():
+        colour = CONTROLLERS[controller].colour if controller in CONTROLLERS else None
+        axes.hist(dx, bins=bins, histtype="step", linewidth=1.8, color=colour,
+                  label=f"{name}: median {np.median(dx):+.2f} m")
+    for threshold in TRANSFER_THRESHOLDS_M:
+        axes.axvline(threshold, color="#7f7f7f", linestyle=":", linewidth=1)
+    axes.set(xlabel="median forward displacement dx in 6 s (m), per body", ylabel="bodies",
+             title=f"Held-out bodies ({body_set}, {len(values) // max(len(models), 1)} per model)")
+    axes.legend(loc="best", fontsize="small")
     return figure
 
 

@@ -9,10 +9,12 @@
     repeats = 16                    # optional: episodes per (run, body) in the re-runs (default 16)
     perturb = 1e-4                  # optional: their micro-perturbation's σ (default 1e-4; 0: one
                                     # deterministic episode, with repeats = 1)
+    transfer = "generated:100:9"    # optional: held-out bodies (a body set nobody trained on) the
+                                    # shipped models are measured on in the report's transfer section
 
     [[group]]
     name = "decloco"                # shipped: models/decloco.json from its best seed
-    role = "shipped"                # shipped | baseline | specialist | calibration
+    role = "shipped"                # shipped | baseline | specialist | calibration | previous
     label = "DecLoco, walking formulation"
     runs = ["walk-decloco-s0", "walk-decloco-s1"]
     note = "optional: one sentence for the fitness-study table"
@@ -27,14 +29,15 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from decloco.bodies import Body, BodyError, body_set
 from decloco.errors import UserError
 from decloco.limits import MAX_PERTURBATION, MAX_REPEATS
 from decloco.reporting.runs import Run, load_run
 from decloco.simulation.perturbation import DEFAULT_SIGMA
 from decloco.userfiles import read_user_text
 
-ROLES = ("shipped", "baseline", "specialist", "calibration")
-TOP_KEYS = ("title", "machine", "goal", "paper", "repeats", "perturb", "group")
+ROLES = ("shipped", "baseline", "specialist", "calibration", "previous")
+TOP_KEYS = ("title", "machine", "goal", "paper", "repeats", "perturb", "transfer", "group")
 DEFAULT_REPEATS = 16
 GROUP_KEYS = ("name", "role", "label", "runs", "note")
 PLAIN_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]*")
@@ -60,6 +63,8 @@ class Manifest:
     groups: tuple[GroupEntry, ...]
     repeats: int = DEFAULT_REPEATS  # episodes per (run, body) in the re-runs
     perturb: float | None = DEFAULT_SIGMA  # their micro-perturbation; None: one deterministic episode
+    transfer: tuple[Body, ...] = ()  # held-out bodies of the transfer section; none: no section
+    transfer_set: str = ""  # the body set that named them, for the report's text
 
 
 def read_manifest(path: str | Path) -> Manifest:
@@ -98,7 +103,29 @@ def read_manifest(path: str | Path) -> Manifest:
     if perturb == 0 and repeats > 1:
         raise UserError(f"{path}: repeats = {repeats} needs perturb > 0: unperturbed episodes repeat exactly")
     return Manifest(str(document.get("title", "Reproduction study")), str(document.get("machine", "not recorded")),
-                    goal, paper, tuple(groups), repeats=repeats, perturb=float(perturb) or None)
+                    goal, paper, tuple(groups), repeats=repeats, perturb=float(perturb) or None,
+                    transfer=_held_out(document.get("transfer"), groups, path),
+                    transfer_set=str(document.get("transfer", "")))
+
+
+def _held_out(selection, groups: list[GroupEntry], path: Path) -> tuple[Body, ...]:
+    """The transfer section's bodies: a body set no shipped group's runs trained on."""
+    if selection is None:
+        return ()
+    if not isinstance(selection, str):
+        raise UserError(f"{path}: transfer must be a body set such as \"generated:100:9\", got {selection!r}")
+    try:
+        bodies = body_set(selection)
+    except BodyError as error:
+        raise UserError(f"{path}: transfer: {error}") from None
+    names = {body.name for body in bodies}
+    for group in groups:
+        if group.role != "shipped":
+            continue
+        seen = sorted({name for run in group.runs for name in run.best.training_bodies} & names)
+        if seen:
+            raise UserError(f"{path}: transfer: {group.name} trained on {seen[0]!r}, so it is not held out")
+    return tuple(bodies)
 
 
 def _group(entry, where: str, folder: Path, taken: set[str]) -> GroupEntry:

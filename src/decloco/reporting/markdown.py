@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from decloco.bodies import TEST_BODIES, role
+from decloco.reporting.evaluation import TRANSFER_THRESHOLDS_M
 from decloco.reporting.claims import (
     GOAL_DISTANCE_M, GOAL_RATIO, SIX, goal_check, number, paper_claims, percent, seed_means, specialist_gaps, train_test,
 )
@@ -35,6 +36,7 @@ def document(study: Study, figure_paths: list[Path], manifest_name: str) -> list
     lines += ["## Figures", ""] + [f"![{path.stem}]({path.as_posix()})" for path in figure_paths] + [""]
     lines += _bodies_section(study)
     lines += _train_test_section(study)
+    lines += _transfer_section(study)
     lines += _specialist_section(study)
     lines += _ablation_section(study)
     lines += _fitness_study_section(study)
@@ -71,11 +73,14 @@ def _luck_section(study: Study) -> list[str]:
         return []
     lines = ["## How much was luck", "",
              "Each shipped model's single unperturbed episode (what a deterministic report shows) beside "
-             f"its median over {study.repeats} micro-perturbed episodes: dx in m.", "",
-             _row("model", *SIX), "|---|" + "---:|" * len(SIX)]
+             f"its median over {study.repeats} micro-perturbed episodes: dx in m. Previous: the models an "
+             "earlier, deterministic study shipped, chosen by their best single episode.", "",
+             _row("model", "study", *SIX), "|---|---|" + "---:|" * len(SIX)]
     for name, single in study.deterministic.items():
-        selected = study.group(name).selected
-        lines.append(_row(name, *(f"{single[body]:+.2f} → {selected.displacement(body):+.2f}" for body in SIX)))
+        group = study.group(name)
+        selected = group.selected
+        lines.append(_row(name, "previous" if group.role == "previous" else "this one",
+                          *(f"{single[body]:+.2f} → {selected.displacement(body):+.2f}" for body in SIX)))
     lines.append("")
     return lines
 
@@ -113,6 +118,38 @@ def _train_test_section(study: Study) -> list[str]:
         lines.append(f"| {group.name} | {len(group.runs)} | {stats.train_dx:+.3f} | {stats.test_dx:+.3f} | "
                      f"{ratio} | {number(stats.d_dx)} | {number(stats.delta_dx)} | "
                      f"{number(stats.d_f)} | {number(stats.delta_f)} |")
+    lines.append("")
+    return lines
+
+
+def _transfer_section(study: Study) -> list[str]:
+    """Each shipped model on the held-out bodies, beside its training, test and other bodies."""
+    if not study.transfer:
+        return []
+    low, high = TRANSFER_THRESHOLDS_M
+    held = next(iter(study.transfer.values())).group("other")
+    lines = ["## Transfer to held-out bodies", "",
+             f"Each shipped model on {len(held)} bodies nobody trained on (`{study.transfer_set}`), and on the "
+             "test bodies (babyb, gecko) and the other standard bodies it did not train on. Per set: the median "
+             "over its bodies of each body's median dx (m), and the share of bodies reaching "
+             f"{low:g} m and {high:g} m. Held-out / training: the held-out median over the training bodies' "
+             "median.", "",
+             _row("model", "training", "held-out", f"≥ {low:g} m", f"≥ {high:g} m", "held-out / training",
+                  "test", "others", f"others ≥ {low:g} m"),
+             "|---|" + "---:|" * 8]
+    for name, report in study.transfer.items():
+        mine = study.group(name).selected.report.transfer()
+        theirs = report.transfer()["other"]
+        training = mine["train"]["median_displacement_x"][0]
+        median = theirs["median_displacement_x"][0]
+        ratio = median / training if training > 0 else math.nan
+        others = mine.get("other")
+        lines.append(_row(
+            name, f"{training:+.2f}", f"{median:+.2f}", percent(theirs[f"share_at_least_{low:g}_m"][0]),
+            percent(theirs[f"share_at_least_{high:g}_m"][0]), percent(ratio),
+            f"{mine['test']['median_displacement_x'][0]:+.2f}" if "test" in mine else "",
+            f"{others['median_displacement_x'][0]:+.2f}" if others else "",
+            percent(others[f"share_at_least_{low:g}_m"][0]) if others else ""))
     lines.append("")
     return lines
 
@@ -211,15 +248,19 @@ def _compute_section(study: Study) -> list[str]:
 def _discussion(study: Study) -> list[str]:
     """The paper's claims, each answered from the numbers above by a fixed rule stated with it."""
     lines = ["## Which of the paper's claims hold", "",
-             "Each verdict follows from the tables by the rule stated with it.", ""]
+             "Each verdict follows from the tables by the rule stated with it. The test: a 95 % percentile "
+             "bootstrap interval over seeds (10,000 resamples of the seeds, with replacement; [low, high] "
+             "after each value); a claim holds when the interval clears its threshold, does not hold when "
+             "it lies wholly on the other side, and is undecided otherwise. With 2 or 3 seeds the "
+             "intervals are coarse: an undecided verdict asks for more seeds, not for a guess.", ""]
     for claim in paper_claims(study):
         if claim.qualifier:
             lines.append(f"- *{claim.statement}* {claim.qualifier} **{claim.verdict}** (rule: {claim.rule}){claim.evidence}")
         else:
             lines.append(f"- *{claim.statement}* (rule: {claim.rule}): **{claim.verdict}**{claim.evidence}")
     for gap in specialist_gaps(study):
-        lines.append(f"- On {gap.body} the specialist {gap.specialist} moves {gap.gap:+.3f} m more than the generalist "
-                     f"{gap.generalist} (means over seeds).")
+        lines.append(f"- On {gap.body} the specialist {gap.specialist} moves {gap.gap.text('+.3f')} m more than the "
+                     f"generalist {gap.generalist} (difference of seed means, 95 % bootstrap interval).")
     lines.append("")
     return lines
 

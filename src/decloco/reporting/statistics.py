@@ -67,3 +67,91 @@ def compare_groups(train, test) -> GroupComparison:
     """Effect sizes of ``test`` against ``train`` (any shapes; flattened)."""
     a, b = np.ravel(train), np.ravel(test)
     return GroupComparison(int(a.size), int(b.size), cohens_d(a, b), cliffs_delta(a, b))
+
+
+BOOTSTRAP_LEVEL = 0.95
+BOOTSTRAP_RESAMPLES = 10_000
+BOOTSTRAP_SEED = 0  # fixed: the same seeds always give the same interval, so a report regenerates exactly
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A statistic over seeds and its percentile bootstrap interval (NaN ends: fewer than 2 seeds)."""
+
+    value: float
+    low: float
+    high: float
+
+    @property
+    def defined(self) -> bool:
+        return np.isfinite(self.low) and np.isfinite(self.high)
+
+    def verdict(self, threshold: float) -> str:
+        """'holds' when the whole interval is at or above ``threshold``, 'does not hold' when it
+        is below, 'undecided' when it straddles it; see ``decide`` for undefined intervals."""
+        return decide([self], threshold)
+
+    def text(self, form: str = "+.2f") -> str:
+        if not self.defined:
+            return f"{self.value:{form}} (one seed: no interval)"
+        return f"{self.value:{form}} [{self.low:{form}}, {self.high:{form}}]"
+
+
+def _resampled_means(values: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Means of ``BOOTSTRAP_RESAMPLES`` resamples of ``values`` with replacement."""
+    picks = rng.integers(0, values.size, size=(BOOTSTRAP_RESAMPLES, values.size))
+    return values[picks].mean(axis=1)
+
+
+def _interval(value: float, resampled: np.ndarray) -> Interval:
+    tail = (1.0 - BOOTSTRAP_LEVEL) / 2.0
+    low, high = np.quantile(resampled, [tail, 1.0 - tail])
+    return Interval(float(value), float(low), float(high))
+
+
+def bootstrap_mean(values) -> Interval:
+    """The mean over seeds and its 95 % percentile bootstrap interval (resampling the seeds)."""
+    a = np.asarray(values, dtype=np.float64).ravel()
+    if a.size < 2:
+        return Interval(float(a.mean()) if a.size else float("nan"), float("nan"), float("nan"))
+    return _interval(a.mean(), _resampled_means(a, np.random.default_rng(BOOTSTRAP_SEED)))
+
+
+def bootstrap_difference(a, b) -> Interval:
+    """mean(a) − mean(b) over seeds and its 95 % bootstrap interval (each group's seeds resampled
+    on their own); undefined ends when either group has fewer than 2 seeds."""
+    a = np.asarray(a, dtype=np.float64).ravel()
+    b = np.asarray(b, dtype=np.float64).ravel()
+    value = float(a.mean() - b.mean()) if a.size and b.size else float("nan")
+    if a.size < 2 or b.size < 2:
+        return Interval(value, float("nan"), float("nan"))
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+    return _interval(value, _resampled_means(a, rng) - _resampled_means(b, rng))
+
+
+def bootstrap_ratio(numerator, denominator) -> Interval:
+    """mean(numerator) / mean(denominator) over paired seeds (one pair per seed) and its 95 %
+    bootstrap interval, resampling the pairs; NaN where a resample's denominator mean is ≤ 0."""
+    top = np.asarray(numerator, dtype=np.float64).ravel()
+    bottom = np.asarray(denominator, dtype=np.float64).ravel()
+    value = float(top.mean() / bottom.mean()) if bottom.size and bottom.mean() > 0 else float("nan")
+    if top.size < 2 or not np.isfinite(value):
+        return Interval(value, float("nan"), float("nan"))
+    picks = np.random.default_rng(BOOTSTRAP_SEED).integers(0, top.size, size=(BOOTSTRAP_RESAMPLES, top.size))
+    means_bottom = bottom[picks].mean(axis=1)
+    if np.any(means_bottom <= 0):
+        return Interval(value, float("nan"), float("nan"))
+    return _interval(value, top[picks].mean(axis=1) / means_bottom)
+
+
+def decide(intervals, threshold: float) -> str:
+    """One verdict for "every statistic is at least ``threshold``": 'holds' when every interval
+    lies at or above it, 'does not hold' when one lies wholly below, else 'undecided'. With one
+    seed (no interval) the point values decide, and the verdict says it was not tested."""
+    intervals = list(intervals)
+    if not all(interval.defined for interval in intervals):
+        point = all(interval.value >= threshold for interval in intervals)
+        return ("holds" if point else "does not hold") + " (one seed: untested)"
+    if all(interval.low >= threshold for interval in intervals):
+        return "holds"
+    return "does not hold" if any(interval.high < threshold for interval in intervals) else "undecided"

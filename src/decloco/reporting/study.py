@@ -7,7 +7,8 @@ so the same runs always give the same document (``markdown.py``) and verdicts (`
 Roles: ``shipped`` groups are the generalists whose best seed (highest training fitness) is
 written to ``models/NAME.json`` with ``models/NAME.generations.csv``; ``baseline`` groups are
 reported beside them; ``specialist`` groups train on a single body and are compared with the
-generalists on that body; every group appears in the fitness study.
+generalists on that body; ``previous`` groups are the models an earlier study shipped, set beside
+their perturbed medians in "How much was luck"; every group appears in the fitness study.
 """
 
 from __future__ import annotations
@@ -89,7 +90,9 @@ class Study:
     paper: str | None = None
     repeats: int = 1
     perturb: float | None = None
-    deterministic: dict[str, dict[str, float]] = field(default_factory=dict)  # shipped group -> body -> dx
+    deterministic: dict[str, dict[str, float]] = field(default_factory=dict)  # shipped/previous group -> body -> dx
+    transfer_set: str = ""  # the manifest's held-out body set
+    transfer: dict[str, Report] = field(default_factory=dict)  # shipped group -> its model on the held-out bodies
 
     def group(self, name: str) -> Group | None:
         return next((group for group in self.groups if group.name == name), None)
@@ -117,10 +120,16 @@ def load_study(manifest: str | Path, *, threads: int | None = None) -> Study:
             group.runs.append(RunResult(run, report))
         groups.append(group)
     study = Study(entries.title, entries.machine, entries.goal, groups, bodies, paper=entries.paper,
-                  repeats=entries.repeats, perturb=entries.perturb)
+                  repeats=entries.repeats, perturb=entries.perturb, transfer_set=entries.transfer_set)
+    for group in study.role("shipped") if entries.transfer else ():
+        best = group.selected.run.best
+        study.transfer[group.name] = evaluate_solutions(
+            best.controller, best.params[None], list(entries.transfer), simulation=best.simulation,
+            fitness=best.fitness, training=best.training_bodies, repeats=entries.repeats, perturb=entries.perturb,
+            threads=threads)
     if study.perturb is not None:  # how much was luck: the single unperturbed episode of each shipped model
         six = [body for body in every_body if body.name in SIX]
-        for group in study.role("shipped"):
+        for group in study.role("shipped") + study.role("previous"):
             best = group.selected.run.best
             single = evaluate_solutions(best.controller, best.params[None], six, simulation=best.simulation,
                                         fitness=best.fitness, training=best.training_bodies, threads=threads)
@@ -139,7 +148,9 @@ def ship_models(study: Study, models: Path) -> list[Path]:
         write_params(target, best.controller, best.params, **best.metadata, study={
             "group": group.name, "label": group.label, "run": selected.run.name,
             "seeds": [result.seed for result in group.runs],
-            "selected_by": "highest training fitness (best_ever) among the group's seeds",
+            "selected_by": ("highest training fitness among the group's seeds" + (
+                f", the mean over {study.repeats} micro-perturbed re-runs per training body"
+                if study.perturb is not None else " (best_ever)")),
         })
         atomic_write_bytes(csv, (selected.run.path / CSV_FILE).read_bytes())
         written += [target, csv]
@@ -175,6 +186,11 @@ def _figures(study: Study, folder: Path) -> list[Path]:
         written += figures.save_figure(
             figures.displacement_figure(group.selected.report, f"Forward displacement: {group.label}"),
             folder / f"displacement_{group.name}", formats=("png",), dpi=80)
+    if study.transfer:
+        held_out = {name: (report.controller.name, [body.median("displacement_x")[0] for body in report.group("other")])
+                    for name, report in study.transfer.items()}
+        written += figures.save_figure(figures.transfer_histogram(held_out, study.transfer_set),
+                                       folder / "transfer_held_out", formats=("png",), dpi=80)
     return written
 
 

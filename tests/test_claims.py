@@ -1,0 +1,110 @@
+"""The study's verdicts: bootstrap intervals over seeds and the rules that turn them into claims."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from decloco.bodies import TEST_BODIES, TRAIN_BODIES
+from decloco.reporting.claims import SIX, paper_claims, specialist_gaps
+from decloco.reporting.statistics import (
+    Interval, bootstrap_difference, bootstrap_mean, bootstrap_ratio, decide,
+)
+from decloco.reporting.study import Group, Study
+
+
+def test_a_bootstrap_interval_of_a_mean_brackets_it_inside_the_data_and_repeats_exactly():
+    interval = bootstrap_mean([0.1, 0.4, 0.7])
+    assert interval.value == pytest.approx(0.4)
+    assert 0.1 <= interval.low < 0.4 < interval.high <= 0.7
+    assert bootstrap_mean([0.1, 0.4, 0.7]) == interval  # a fixed generator: the report regenerates exactly
+
+
+def test_a_bootstrap_difference_excludes_zero_only_for_separated_groups():
+    apart = bootstrap_difference([1.0, 1.1, 0.9], [0.1, 0.2, 0.0])
+    assert apart.value == pytest.approx(0.9) and apart.low > 0
+    overlapping = bootstrap_difference([0.2, 0.6, 0.4], [0.3, 0.5, 0.1])
+    assert overlapping.low < 0 < overlapping.high
+
+
+def test_a_bootstrap_ratio_resamples_paired_seeds():
+    ratio = bootstrap_ratio([0.4, 0.5, 0.6], [0.5, 0.5, 0.5])
+    assert ratio.value == pytest.approx(1.0) and ratio.low < 1.0 < ratio.high
+    assert np.isnan(bootstrap_ratio([0.1, 0.2], [-0.1, 0.1]).low)  # a resample's denominator ≤ 0
+
+
+def test_one_seed_has_no_interval_and_its_verdict_says_untested():
+    single = bootstrap_mean([0.3])
+    assert not single.defined and single.value == 0.3
+    assert decide([single], 0.25) == "holds (one seed: untested)"
+    assert decide([single], 0.35) == "does not hold (one seed: untested)"
+    assert "one seed" in single.text()
+
+
+@pytest.mark.parametrize("low, high, verdict", [(0.3, 0.5, "holds"), (0.1, 0.2, "does not hold"),
+                                                (0.2, 0.4, "undecided")])
+def test_decide_is_three_way(low, high, verdict):
+    assert decide([Interval(0.3, low, high)], 0.25) == verdict
+    # Several statistics: one wholly below decides against, one straddling leaves it undecided.
+    assert decide([Interval(0.4, 0.3, 0.5), Interval(0.3, low, high)], 0.25) == verdict
+
+
+def _group(name: str, controller: str, per_seed: list[dict[str, float]], role: str = "shipped",
+           training=TRAIN_BODIES) -> Group:
+    """A group whose seeds moved the given dx per body (stand-ins for re-run reports)."""
+    runs = [SimpleNamespace(displacement=dx.__getitem__, fitness=dx.__getitem__, training_fitness=float(np.mean(list(dx.values()))),
+                            run=SimpleNamespace(controller_name=controller,
+                                                best=SimpleNamespace(training_bodies=tuple(training))))
+            for dx in per_seed]
+    return Group(name, role, name, "", runs)
+
+
+def _seeds(train: list[float], test: list[float]) -> list[dict[str, float]]:
+    """One seed per value: every training body moves train[i], every test body test[i]."""
+    return [{**dict.fromkeys(TRAIN_BODIES, a), **dict.fromkeys(TEST_BODIES, b)} for a, b in zip(train, test)]
+
+
+def _study(decloco, scn0, mlp4, specialist=None) -> Study:
+    groups = [_group("decloco", "decloco", decloco), _group("scn0", "scn0", scn0), _group("mlp4", "mlp4", mlp4)]
+    if specialist is not None:
+        groups.append(_group("specialist-gecko", "decloco", specialist, role="specialist", training=("gecko",)))
+    return Study("t", "m", "decloco", groups, list(SIX))
+
+
+def _verdicts(study: Study) -> dict[str, str]:
+    return {claim.statement: claim.verdict for claim in paper_claims(study)}
+
+
+def test_claims_hold_when_every_seed_clears_its_threshold():
+    study = _study(_seeds([0.50, 0.55, 0.60], [0.45, 0.50, 0.55]), _seeds([0.50, 0.52, 0.58], [0.46, 0.50, 0.56]),
+                   _seeds([0.05, 0.08, 0.10], [0.05, 0.06, 0.07]))
+    verdicts = _verdicts(study)
+    assert verdicts == {
+        "One shared per-joint controller walks on every training body": "holds",
+        "It transfers zero-shot to unseen bodies": "holds",
+        "Neighbour inputs barely matter": "holds",
+        "The SCN beats the MLP": "holds",
+    }
+
+
+def test_claims_fail_or_stay_undecided_by_their_intervals():
+    study = _study(_seeds([0.50, 0.55, 0.60], [0.02, 0.05, 0.08]),  # walks, does not transfer
+                   _seeds([0.05, 0.10, 0.15], [0.05, 0.10, 0.15]),  # clearly behind: neighbours matter
+                   _seeds([0.00, 0.20, 0.60], [0.00, 0.20, 0.60]))  # the MLP's seeds straddle DecLoco's
+    verdicts = _verdicts(study)
+    assert verdicts["It transfers zero-shot to unseen bodies"] == "does not hold"
+    assert verdicts["Neighbour inputs barely matter"] == "does not hold"
+    assert verdicts["The SCN beats the MLP"] == "undecided"
+    straddling = _study(_seeds([0.10, 0.30, 0.50], [0.3, 0.3, 0.3]), _seeds([0.3] * 3, [0.3] * 3), _seeds([0] * 3, [0] * 3))
+    assert _verdicts(straddling)["One shared per-joint controller walks on every training body"] == "undecided"
+
+
+def test_a_specialist_gap_is_a_difference_of_seed_means_with_its_interval():
+    specialist = [{"gecko": value} for value in (1.2, 1.3, 1.4)]
+    study = _study(_seeds([0.5] * 3, [0.1, 0.2, 0.3]), _seeds([0.5] * 3, [0.5] * 3), _seeds([0.1] * 3, [0.1] * 3),
+                   specialist=specialist)
+    (gap,) = specialist_gaps(study)
+    assert gap.body == "gecko" and gap.specialist == "specialist-gecko" and gap.generalist == "decloco"
+    assert gap.gap.value == pytest.approx(1.1) and 0.9 <= gap.gap.low < 1.1 < gap.gap.high <= 1.3
