@@ -54,9 +54,9 @@ def test_decide_is_three_way(low, high, verdict):
 def _group(name: str, controller: str, per_seed: list[dict[str, float]], role: str = "shipped",
            training=TRAIN_BODIES) -> Group:
     """A group whose seeds moved the given dx per body (stand-ins for re-run reports)."""
-    runs = [SimpleNamespace(displacement=dx.__getitem__, fitness=dx.__getitem__, training_fitness=float(np.mean(list(dx.values()))),
-                            run=SimpleNamespace(controller_name=controller,
-                                                best=SimpleNamespace(training_bodies=tuple(training))))
+    runs = [SimpleNamespace(displacement=dx.__getitem__, fitness=dx.__getitem__, training=tuple(training),
+                            training_fitness=float(np.mean(list(dx.values()))),
+                            run=SimpleNamespace(controller_name=controller, pool=tuple(training)))
             for dx in per_seed]
     return Group(name, role, name, "", runs)
 

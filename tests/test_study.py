@@ -40,6 +40,11 @@ role = "previous"
 runs = ["decloco-s0"]
 
 [[group]]
+name = "pool"
+runs = ["pool-s0"]
+note = "20 generated bodies, 2 per generation"
+
+[[group]]
 name = "specialist-gecko"
 role = "specialist"
 runs = ["gecko-s0"]
@@ -55,6 +60,8 @@ def study_dir(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("study")
     runs = {"decloco-s0": ["--seed", "0"], "decloco-s1": ["--seed", "1"],
             "scn0-s0": ["--controller", "scn0"], "paper-s0": ["--seed", "2"], "gecko-s0": ["--bodies", "gecko"]}
+    (root / "pool.toml").write_text('[run]\nbodies = ["generated:20:1"]\nbodies_per_generation = 2\n')
+    runs["pool-s0"] = ["--config", str(root / "pool.toml")]
     for name, extra in runs.items():
         main(["train", "--preset", "smoke", "--threads", "2", "--out", str(root / name), *extra])
     (root / "study.toml").write_text(MANIFEST)
@@ -103,6 +110,24 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
     assert run_cli("report", str(study_dir / "study.toml"), "--out", str(out), "--models", str(models))[0] == 0
     assert out.read_text() == text
     assert {p.name: p.read_bytes() for p in (tmp_path / "docs" / "results").iterdir()} == first
+
+
+def test_a_large_pool_is_re_run_on_the_bodies_its_run_measured_and_counted_per_drawn_body(run_cli, study_dir, tmp_path):
+    from decloco.evolution.training import MEASURED_BODIES, measured_bodies
+    from decloco.reporting.study import load_study
+
+    study = load_study(study_dir / "study.toml", threads=2)
+    (pool,) = study.group("pool").runs
+    assert len(pool.run.pool) == 20 and pool.training == tuple(measured_bodies(pool.run.pool, 0))
+    assert len(pool.training) == MEASURED_BODIES and set(pool.training) <= set(pool.report.bodies)
+    assert not any(name.startswith("gen-") for name in study.bodies)  # not in every run's table
+    assert {pool.report.bodies[name].group for name in pool.training} == {"train"}
+    out = tmp_path / "results.md"
+    assert run_cli("report", str(study_dir / "study.toml"), "--out", str(out), "--models", str(tmp_path / "m"))[0] == 0
+    row = next(line for line in out.read_text().split("## Compute", 1)[1].splitlines() if line.startswith("| pool-s0 |"))
+    cells = [cell.strip() for cell in row.strip("|").split("|")]
+    measures = 2 + len(pool.run.best.metadata["candidates"])  # a centre check per generation, the candidates
+    assert cells[1:4] == ["2", f"{8 * 2 * 2 * 2:,}", f"{measures * MEASURED_BODIES * 4:,}"]  # popsize·gens·k·repeats
 
 
 def test_report_numbers_are_the_runs_re_run(run_cli, study_dir, tmp_path):

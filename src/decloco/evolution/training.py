@@ -21,7 +21,7 @@ import logging
 import math
 import random
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -71,6 +71,15 @@ class BodySchedule:
 
     def restore(self, state: dict) -> None:
         self._rng.bit_generator.state = state
+
+
+def measured_bodies(pool: Sequence[str], seed: int) -> list[str]:
+    """A run's measured bodies: the whole pool, or for a pool of more than MEASURED_BODIES a
+    fixed draw of that many from the run's seed (its own stream), in pool order."""
+    if len(pool) <= MEASURED_BODIES:
+        return list(pool)
+    drawn = np.random.default_rng([seed, SELECTION_STREAM]).choice(len(pool), size=MEASURED_BODIES, replace=False)
+    return [pool[index] for index in sorted(drawn)]
 
 
 @dataclass
@@ -202,14 +211,8 @@ class Training:
         return PerturbedMeasure(fitness=evaluation.fitness, bodies=bodies, repeats=repeats, perturbation=sigma)
 
     def measured_bodies(self) -> list[str]:
-        """The bodies the centre and the candidates are measured on: the whole pool, or for a pool
-        of more than MEASURED_BODIES a fixed draw of that many from the run's seed (its own stream)."""
-        pool = self.schedule.pool
-        if len(pool) <= MEASURED_BODIES:
-            return list(pool)
-        drawn = np.random.default_rng([self.config.run.seed, SELECTION_STREAM]).choice(
-            len(pool), size=MEASURED_BODIES, replace=False)
-        return [pool[index] for index in sorted(drawn)]
+        """The bodies the centre and the candidates are measured on (``measured_bodies``)."""
+        return measured_bodies(self.schedule.pool, self.config.run.seed)
 
     def select(self) -> Selection:
         """Measure the centre and the best samples seen; the best perturbed training fitness wins."""

@@ -86,7 +86,7 @@ def goal_check(group: Group) -> GoalCheck:
 def train_test(group: Group) -> TrainTest:
     train_dx, test_dx, train_f, test_f = [], [], [], []
     for result in group.runs:
-        training = result.run.best.training_bodies
+        training = result.training
         for body in training:
             train_dx.append(result.displacement(body))
             train_f.append(result.fitness(body))
@@ -117,8 +117,8 @@ def ablation_of(study: Study, ablates: str) -> Group | None:
                  and CONTROLLERS[group.runs[0].run.controller_name].ablates == ablates), None)
 
 
-def _bodies_text(intervals: dict[str, Interval]) -> str:
-    return ", ".join(f"{body} {interval.text()}" for body, interval in intervals.items())
+def _bodies_text(intervals: dict[str, Interval], form: str = "+.2f") -> str:
+    return ", ".join(f"{body} {interval.text(form, ' m')}" for body, interval in intervals.items())
 
 
 def paper_claims(study: Study) -> list[Claim]:
@@ -126,13 +126,13 @@ def paper_claims(study: Study) -> list[Claim]:
     intervals over seeds (statistics.py), 'undecided' where an interval straddles the threshold."""
     goal = study.group(study.goal)
     claims = []
-    training = goal.selected.run.best.training_bodies
+    training = goal.selected.training
     walks = {body: bootstrap_mean(seed_values(goal, body)) for body in training}
     claims.append(Claim(
         "One shared per-joint controller walks on every training body",
         f"the 95 % interval of each training body's seed-mean dx lies at or above {GOAL_DISTANCE_M} m",
         decide(walks.values(), GOAL_DISTANCE_M),
-        f" for {goal.name} over {len(goal.runs)} seed(s), dx in m: {_bodies_text(walks)}."))
+        f" for {goal.name} over {len(goal.runs)} seed(s), dx: {_bodies_text(walks)}."))
     stats = train_test(goal)
     test_bodies = [body for body in TEST_BODIES if body not in training]
     tests = {body: bootstrap_mean(seed_values(goal, body)) for body in test_bodies}
@@ -157,7 +157,7 @@ def paper_claims(study: Study) -> list[Claim]:
             f"{without_neighbours.name}) lies within ±{EQUIVALENCE_MARGIN_M} m; it does not hold when the "
             "interval excludes 0",
             _equivalence(difference, EQUIVALENCE_MARGIN_M),
-            f"; difference {difference.text('+.3f')} m over {len(goal.runs)} and "
+            f"; difference {difference.text('+.3f', ' m')} over {len(goal.runs)} and "
             f"{len(without_neighbours.runs)} seeds."))
     mlp = ablation_of(study, "sinusoids")
     if mlp is not None:
@@ -167,7 +167,7 @@ def paper_claims(study: Study) -> list[Claim]:
             f"the 95 % interval of the difference of seed means of all-body dx ({goal.name} − {mlp.name}) "
             "lies above 0",
             decide([difference], 0.0),
-            f"; difference {difference.text('+.3f')} m over {len(goal.runs)} and {len(mlp.runs)} seeds."))
+            f"; difference {difference.text('+.3f', ' m')} over {len(goal.runs)} and {len(mlp.runs)} seeds."))
     paper = study.group(study.paper) if study.paper else None
     if paper is not None:
         moved = {body: bootstrap_mean(np.abs(seed_values(paper, body))) for body in SIX}
@@ -176,7 +176,7 @@ def paper_claims(study: Study) -> list[Claim]:
             "The paper's exact fitness",
             f"the 95 % interval of each of the six bodies' seed-mean |dx| at or above {GOAL_DISTANCE_M} m",
             verdict.replace("holds", "walks"),
-            f": over {len(paper.runs)} seed(s), |dx| in m: {_bodies_text(moved)}.",
+            f": over {len(paper.runs)} seed(s), |dx|: {_bodies_text(moved, '.2f')}.",
             qualifier="(3·dx² − M − σ_A, min) at this budget"))
     return claims
 
@@ -195,7 +195,7 @@ def specialist_gaps(study: Study) -> list[SpecialistGap]:
     goal = study.group(study.goal)
     return [SpecialistGap(body, group.name, goal.name,
                           bootstrap_difference(seed_values(group, body), seed_values(goal, body)))
-            for group in study.role("specialist") for body in group.runs[0].run.best.training_bodies]
+            for group in study.role("specialist") for body in group.runs[0].training]
 
 
 def number(value: float, form: str = "+.2f") -> str:

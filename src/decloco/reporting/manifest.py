@@ -122,7 +122,7 @@ def _held_out(selection, groups: list[GroupEntry], path: Path) -> tuple[Body, ..
     for group in groups:
         if group.role != "shipped":
             continue
-        seen = sorted({name for run in group.runs for name in run.best.training_bodies} & names)
+        seen = sorted({name for run in group.runs for name in run.pool} & names)
         if seen:
             raise UserError(f"{path}: transfer: {group.name} trained on {seen[0]!r}, so it is not held out")
     return tuple(bodies)

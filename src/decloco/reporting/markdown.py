@@ -94,7 +94,7 @@ def _bodies_section(study: Study) -> list[str]:
              "unseen test bodies, other = the remaining standard bodies.", ""]
     lines += [_row("body", "set", *(f"{g.name} dx" for g in shown), *(f"{g.name} F" for g in shown)),
               "|---|---|" + "---:|" * (2 * len(shown))]
-    goal_training = study.group(study.goal).selected.run.best.training_bodies
+    goal_training = study.group(study.goal).selected.run.pool
     for body in study.bodies:
         present = [group for group in shown if body in group.selected.report.bodies]
         dx = [f"{g.selected.displacement(body):+.3f} ({g.mean_displacement(body):+.3f})" if g in present else ""
@@ -165,7 +165,7 @@ def _specialist_section(study: Study) -> list[str]:
              _row("body", "specialist", "specialist dx", *(f"{g.name} dx | gap" for g in generalists)),
              "|---|---|---:|" + "---:|---:|" * len(generalists)]
     for group in specialists:
-        for body in group.runs[0].run.best.training_bodies:
+        for body in group.runs[0].training:
             own = group.mean_displacement(body)
             theirs = [generalist.mean_displacement(body) for generalist in generalists]
             lines.append(_row(body, group.name, f"{own:+.3f}",
@@ -183,7 +183,7 @@ def _ablation_section(study: Study) -> list[str]:
              "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for group in study.role("shipped") + study.role("baseline"):
         fitness = [result.training_fitness for result in group.runs]
-        train = [np.mean([r.displacement(b) for b in r.run.best.training_bodies]) for r in group.runs]
+        train = [np.mean([r.displacement(b) for b in r.training]) for r in group.runs]
         test = [np.mean([r.displacement(b) for b in TEST_BODIES]) for r in group.runs]
         everything = seed_means(group, study)
         walking = [sum(r.displacement(b) >= GOAL_DISTANCE_M for b in study.bodies) for r in group.runs]
@@ -213,8 +213,8 @@ def _fitness_study_section(study: Study) -> list[str]:
         formulation = (f"{f.distance} w_d {f.distance_weight:g}, w_m {f.movement_weight:g}, "
                        f"w_a {f.asymmetry_weight:g}, {f.aggregate}"
                        + (f", warm-up {f.movement_warmup}" if f.movement_warmup else ""))
-        train = [selected.displacement(body) for body in best.training_bodies]
-        test = [selected.displacement(body) for body in TEST_BODIES if body not in best.training_bodies]
+        train = [selected.displacement(body) for body in selected.training]
+        test = [selected.displacement(body) for body in TEST_BODIES if body not in selected.run.pool]
         generations = len(selected.run.generations["generation"])
         lines.append(
             f"| {group.name} | {group.role} | {formulation} | ({optimizer.get('init_low', '?')}, "
@@ -227,22 +227,39 @@ def _fitness_study_section(study: Study) -> list[str]:
 
 
 def _compute_section(study: Study) -> list[str]:
-    lines = ["## Compute", "", f"Machine: {study.machine}. Episodes = popsize × generations × training "
-             "bodies; wall time is the training's own (generations.csv), not counting this report.", "",
-             "| run | generations | episodes | physics steps | wall time |", "|---|---:|---:|---:|---:|"]
-    totals = np.zeros(3)
+    lines = ["## Compute", "", f"Machine: {study.machine}. Training episodes = popsize × generations × bodies "
+             "per generation × episodes per body; checks = the centre's perturbed measures logged in "
+             "generations.csv and the final selection's candidates, each on the measured training bodies; "
+             "wall time is the training's own (generations.csv), not counting this report. A run listed "
+             "in several groups counts once.", "",
+             "| run | generations | training episodes | checks | physics steps | wall time |",
+             "|---|---:|---:|---:|---:|---:|"]
+    totals, seen = np.zeros(4), set()
     for group in study.groups:
         for result in group.runs:
-            best = result.run.best
-            generations = len(result.run.generations["generation"])
-            popsize = int(best.metadata.get("config", {}).get("run", {}).get("popsize", 0))
-            episodes = popsize * generations * len(best.training_bodies)
-            steps = episodes * best.simulation.steps
+            if result.run.path.resolve() in seen:
+                continue
+            seen.add(result.run.path.resolve())
+            episodes, checks = _episodes(result)
+            steps = (episodes + checks) * result.run.best.simulation.steps
             wall = float(np.nansum(result.run.generations.get("wall_seconds", np.zeros(1))))
-            totals += (episodes, steps, wall)
-            lines.append(f"| {result.run.name} | {generations} | {episodes:,} | {steps:,} | {_hours(wall)} |")
-    lines += [f"| **total** | | {int(totals[0]):,} | {int(totals[1]):,} | {_hours(totals[2])} |", ""]
+            totals += (episodes, checks, steps, wall)
+            lines.append(f"| {result.run.name} | {len(result.run.generations['generation'])} | {episodes:,} | "
+                         f"{checks:,} | {steps:,} | {_hours(wall)} |")
+    lines += [f"| **total** | | {int(totals[0]):,} | {int(totals[1]):,} | {int(totals[2]):,} | {_hours(totals[3])} |", ""]
     return lines
+
+
+def _episodes(result) -> tuple[int, int]:
+    """A run's training episodes and its check episodes (centre measures and the final selection)."""
+    best, generations = result.run.best, result.run.generations
+    run = best.metadata.get("config", {}).get("run", {})
+    per_generation = int(run.get("bodies_per_generation", 0) or 0) or len(result.run.pool)
+    episodes = int(run.get("popsize", 0)) * len(generations["generation"]) * per_generation * best.fitness.repeats
+    centre = generations.get("center_fitness")
+    measures = int(np.isfinite(centre).sum()) if centre is not None else 0
+    measures += len(best.metadata.get("candidates", []))
+    return episodes, measures * len(result.training) * int(run.get("select_repeats", 16))
 
 
 def _discussion(study: Study) -> list[str]:
@@ -259,8 +276,8 @@ def _discussion(study: Study) -> list[str]:
         else:
             lines.append(f"- *{claim.statement}* (rule: {claim.rule}): **{claim.verdict}**{claim.evidence}")
     for gap in specialist_gaps(study):
-        lines.append(f"- On {gap.body} the specialist {gap.specialist} moves {gap.gap.text('+.3f')} m more than the "
-                     f"generalist {gap.generalist} (difference of seed means, 95 % bootstrap interval).")
+        lines.append(f"- On {gap.body} the specialist {gap.specialist} moves {gap.gap.text('+.3f', ' m')} more than "
+                     f"the generalist {gap.generalist} (difference of seed means, 95 % bootstrap interval).")
     lines.append("")
     return lines
 

@@ -15,10 +15,12 @@ from __future__ import annotations
 import csv
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 
+from decloco.bodies.sets import body_names
 from decloco.controllers import Controller, read_params
 from decloco.errors import UserError
 from decloco.evolution.config import config_from_dict, read_toml
@@ -69,6 +71,11 @@ class Run:
     @property
     def controller_name(self) -> str:
         return self.best.controller.name
+
+    @cached_property
+    def pool(self) -> tuple[str, ...]:
+        """The names of every body the run trained on (its ``[run] bodies`` resolved)."""
+        return body_names(self.best.training_bodies)
 
 
 def load_solution(path: str | Path) -> SavedSolution:

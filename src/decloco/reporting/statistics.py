@@ -91,10 +91,11 @@ class Interval:
         is below, 'undecided' when it straddles it; see ``decide`` for undefined intervals."""
         return decide([self], threshold)
 
-    def text(self, form: str = "+.2f") -> str:
+    def text(self, form: str = "+.2f", unit: str = "") -> str:
+        """'+0.40 m [+0.31, +0.52]': the value, its unit and its interval."""
         if not self.defined:
-            return f"{self.value:{form}} (one seed: no interval)"
-        return f"{self.value:{form}} [{self.low:{form}}, {self.high:{form}}]"
+            return f"{self.value:{form}}{unit} (one seed: no interval)"
+        return f"{self.value:{form}}{unit} [{self.low:{form}}, {self.high:{form}}]"
 
 
 def _resampled_means(values: np.ndarray, rng: np.random.Generator) -> np.ndarray:

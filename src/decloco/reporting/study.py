@@ -21,6 +21,7 @@ import numpy as np
 from decloco.atomic import atomic_write_bytes, atomic_write_text
 from decloco.controllers import write_params
 from decloco.evolution.rundir import CSV_FILE
+from decloco.evolution.training import MEASURED_BODIES, measured_bodies
 from decloco.fitness import solution_fitness
 from decloco.reporting import figures, markdown
 from decloco.reporting.claims import SIX
@@ -31,10 +32,15 @@ from decloco.reporting.runs import Run
 
 @dataclass
 class RunResult:
-    """One run directory and its best solution re-run on every body."""
+    """One run directory and its best solution re-run on every body.
+
+    training: the names of the training bodies it was re-run on: the whole pool, or for a pool
+    of more than MEASURED_BODIES the ones the run measured its candidates on.
+    """
 
     run: Run
     report: Report
+    training: tuple[str, ...] = ()
 
     @property
     def seed(self) -> int:
@@ -104,20 +110,23 @@ class Study:
 def load_study(manifest: str | Path, *, threads: int | None = None) -> Study:
     """Read the manifest (every run checked before any is simulated), then re-run each best."""
     entries = read_manifest(manifest)
+    measured = {id(run): _measured_training(run) for entry in entries.groups for run in entry.runs}
     bodies = [body.name for body in select_bodies("all")]
-    for entry in entries.groups:
-        bodies += [name for run in entry.runs for name in run.best.training_bodies if name not in bodies]
+    for entry in entries.groups:  # bodies of small pools join the table of every run
+        bodies += [name for run in entry.runs if len(measured[id(run)]) == len(run.pool)
+                   for name in measured[id(run)] if name not in bodies]
     every_body = select_bodies(",".join(bodies))
     groups = []
     for entry in entries.groups:
         group = Group(entry.name, entry.role, entry.label, entry.note)
         for run in entry.runs:
             best = run.best
-            report = evaluate_solutions(best.controller, best.params[None], every_body,
+            own = [body for body in _pool_bodies(run) if body.name in measured[id(run)] and body.name not in bodies]
+            report = evaluate_solutions(best.controller, best.params[None], every_body + own,
                                         simulation=best.simulation, fitness=best.fitness,
                                         training=best.training_bodies, repeats=entries.repeats,
                                         perturb=entries.perturb, threads=threads)
-            group.runs.append(RunResult(run, report))
+            group.runs.append(RunResult(run, report, tuple(measured[id(run)])))
         groups.append(group)
     study = Study(entries.title, entries.machine, entries.goal, groups, bodies, paper=entries.paper,
                   repeats=entries.repeats, perturb=entries.perturb, transfer_set=entries.transfer_set)
@@ -136,6 +145,17 @@ def load_study(manifest: str | Path, *, threads: int | None = None) -> Study:
             study.deterministic[group.name] = {name: float(body.mean("displacement_x")[0])
                                                for name, body in single.bodies.items()}
     return study
+
+
+def _measured_training(run: Run) -> list[str]:
+    """The training bodies a run is re-run on: all of a pool of at most MEASURED_BODIES, else the
+    run's own measured draw of them (the bodies its model was selected on)."""
+    return measured_bodies(run.pool, int(run.best.metadata.get("config", {}).get("run", {}).get("seed", 0)))
+
+
+def _pool_bodies(run: Run) -> list:
+    """The run's training bodies as bodies; only a large pool needs them (its draw is not in the table)."""
+    return select_bodies(",".join(run.best.training_bodies)) if len(run.pool) > MEASURED_BODIES else []
 
 
 def ship_models(study: Study, models: Path) -> list[Path]:
