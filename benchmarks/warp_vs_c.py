@@ -1,7 +1,9 @@
 """The C engine and the MuJoCo Warp engine side by side (benchmarks/RESULTS.md, section 4).
 
 Perturbed episodes are those of ``decloco evaluate --noise SIGMA --seed S`` (a random
-initial yaw and N(0, σ) noise on every joint target, the same on both backends). Contacts
+initial yaw and N(0, σ) noise on every joint target, the same on both backends), or with
+``--perturb SIGMA`` the micro-perturbed episodes of ``decloco evaluate --perturb SIGMA --seed S``
+(README, "Why one episode is not a measurement": N(0, σ) on every target, no yaw). Contacts
 are chaotic: a float32 difference grows until single episodes no longer agree, so what
 should match over 6 s is distributions and rankings. Three measures:
 
@@ -13,14 +15,17 @@ should match over 6 s is distributions and rankings. Three measures:
 - ``models``: each params file on each body, ``--repeats`` perturbed episodes: the median
   and quartiles of dx on both backends side by side.
 - ``random``: ``--solutions`` random DecLoco solutions (those of ``decloco evaluate
-  --random``) on one body, one perturbed episode each: the rank correlation of their
-  fitness between the backends, against the C engine's own between two noise seeds.
+  --random``) on one body, one noisy episode each (with ``--perturb``: the mean fitness and
+  median dx over ``--repeats`` micro-perturbed episodes each): the rank correlation between
+  the backends, against the C engine's own between two seeds.
 
 Prints one JSON document (and writes it to ``--out``)::
 
     .venv/bin/python benchmarks/warp_vs_c.py path models/decloco.json --body spider --device cpu
     .venv/bin/python benchmarks/warp_vs_c.py models models/*.json --bodies babya,insect,spider,ant,babyb,gecko
     .venv/bin/python benchmarks/warp_vs_c.py random --body spider --solutions 64
+    .venv/bin/python benchmarks/warp_vs_c.py models models/*.json --perturb 1e-4 --repeats 16 --device cuda
+    .venv/bin/python benchmarks/warp_vs_c.py random --body gecko --perturb 1e-4 --repeats 6 --device cuda
 """
 
 from __future__ import annotations
@@ -39,6 +44,7 @@ from decloco.fitness import episode_terms
 from decloco.controllers import random_params
 from decloco.reporting.evaluation import _noise_inputs
 from decloco.simulation import Engine, SimulationConfig, WarpEngine
+from decloco.simulation.perturbation import episode_perturbations
 
 MARKS_S = (0.017, 0.1, 0.5, 1.0, 2.0, 4.0, 6.0)  # when to report the distance between the paths
 
@@ -50,6 +56,16 @@ def spearman(a: np.ndarray, b: np.ndarray) -> float:
 
 def quartiles(values: np.ndarray) -> list[float]:
     return [round(float(q), 4) for q in np.percentile(values, [25, 50, 75])]
+
+
+def perturbed_inputs(robot, config, repeats: int, solutions: int, args, seed: int):
+    """(initial states, target noise) of ``solutions`` × ``repeats`` episodes: ``--noise``'s
+    yaw and noise, or with ``--perturb`` the micro-perturbation (rest starts)."""
+    if args.perturb is None:
+        return _noise_inputs(robot, config, repeats, solutions, args.noise, seed)
+    noise = episode_perturbations(robot.body.name, robot.num_hinges, config.num_controls, args.perturb, (seed,),
+                                  repeats, solutions)
+    return np.repeat(robot.initial_state()[None], repeats * solutions, axis=0), noise
 
 
 def run_both(robot, config, controller, params, options, device, *, c_options=None):
@@ -71,7 +87,7 @@ def run_both(robot, config, controller, params, options, device, *, c_options=No
 def path(args, config) -> dict:
     controller, params, _ = read_params(args.params[0])
     robot = build_model(standard_body(args.body))
-    states, noise = _noise_inputs(robot, config, args.repeats, 1, args.noise, args.seed)
+    states, noise = perturbed_inputs(robot, config, args.repeats, 1, args, args.seed)
     # Row 0: the deterministic episode; rows 1..repeats: the perturbed ones.
     states = np.concatenate([robot.initial_state()[None], states])
     noise = np.concatenate([np.zeros_like(noise[:1]), noise])
@@ -106,7 +122,7 @@ def models(args, config) -> dict:
         controller, params, _ = read_params(params_path)
         for body in args.bodies.split(","):
             robot = build_model(standard_body(body))
-            states, noise = _noise_inputs(robot, config, args.repeats, 1, args.noise, args.seed)
+            states, noise = perturbed_inputs(robot, config, args.repeats, 1, args, args.seed)
             tiled = np.repeat(np.atleast_2d(params), args.repeats, axis=0)
             options = {"initial_states": [states], "target_noise": [noise]}
             results, walls = run_both(robot, config, controller, tiled, options, args.device)
@@ -123,22 +139,26 @@ def random(args, config) -> dict:
     controller = make_controller("decloco")
     params = random_params(controller, args.solutions, args.seed)
     robot = build_model(standard_body(args.body))
+    repeats = 1 if args.perturb is None else args.repeats
 
     def perturbed(seed):
-        states, noise = _noise_inputs(robot, config, 1, args.solutions, args.noise, seed)
+        states, noise = perturbed_inputs(robot, config, repeats, args.solutions, args, seed)
         return {"initial_states": [states], "target_noise": [noise]}
 
-    results, walls = run_both(robot, config, controller, params, perturbed(args.seed), args.device,
+    tiled = np.repeat(params, repeats, axis=0)
+    results, walls = run_both(robot, config, controller, tiled, perturbed(args.seed), args.device,
                               c_options=perturbed(args.seed + 1))
-    fitness = {name: episode_terms(e.targets, e.displacement_x, e.diverged)["fitness"] for name, e in results.items()}
-    return {"body": args.body, "solutions": args.solutions, "wall_s": walls,
+    fitness, dx = {}, {}
+    for name, e in results.items():  # per solution: the mean fitness and median dx over its episodes
+        fitness[name] = episode_terms(e.targets, e.displacement_x, e.diverged)["fitness"].reshape(-1, repeats).mean(1)
+        dx[name] = np.median(e.displacement_x.reshape(-1, repeats), axis=1)
+    return {"body": args.body, "solutions": args.solutions, "episodes_per_solution": repeats, "wall_s": walls,
             "spearman_fitness_c_warp": spearman(fitness["c"], fitness["warp"]),
             "spearman_fitness_c_seed_vs_c_next_seed": spearman(fitness["c"], fitness["c_other"]),
-            "spearman_dx_c_warp": spearman(results["c"].displacement_x, results["warp"].displacement_x),
-            "spearman_dx_c_seed_vs_c_next_seed": spearman(results["c"].displacement_x,
-                                                          results["c_other"].displacement_x),
+            "spearman_dx_c_warp": spearman(dx["c"], dx["warp"]),
+            "spearman_dx_c_seed_vs_c_next_seed": spearman(dx["c"], dx["c_other"]),
             "diverged": {name: int(e.diverged.sum()) for name, e in results.items()},
-            "median_dx": {name: round(float(np.median(e.displacement_x)), 4) for name, e in results.items()}}
+            "median_dx": {name: round(float(np.median(values)), 4) for name, values in dx.items()}}
 
 
 def main() -> None:
@@ -151,7 +171,8 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=6.0)
     parser.add_argument("--repeats", type=int, default=15, help="path, models: perturbed episodes")
     parser.add_argument("--solutions", type=int, default=64, help="random: solutions")
-    parser.add_argument("--noise", type=float, default=0.1)
+    parser.add_argument("--noise", type=float, default=0.1, help="yaw + target noise σ (without --perturb)")
+    parser.add_argument("--perturb", type=float, help="micro-perturbation σ instead of --noise (e.g. 1e-4)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, help="also write the JSON here")
     args = parser.parse_args()
@@ -159,8 +180,8 @@ def main() -> None:
         parser.error(f"{args.measure} needs params files")
 
     config = SimulationConfig(seconds=args.seconds)
-    report = {"measure": args.measure, "device": args.device, "seconds": args.seconds, "noise": args.noise,
-              "seed": args.seed, "repeats": args.repeats,
+    report = {"measure": args.measure, "device": args.device, "seconds": args.seconds,
+              "noise": None if args.perturb is not None else args.noise, "perturb": args.perturb, "seed": args.seed, "repeats": args.repeats,
               **{"path": path, "models": models, "random": random}[args.measure](args, config)}
     text = json.dumps(report, indent=2)
     print(text)
