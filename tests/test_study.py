@@ -168,20 +168,51 @@ def test_a_bad_manifest_is_one_line_and_writes_nothing(run_cli, study_dir, tmp_p
 
 
 def test_shipped_models_load_and_evaluate_to_what_training_recorded():
-    """models/*.json: each re-runs on its training bodies to the displacement its metadata records."""
+    """models/*.json: each re-runs on its first training body to what its run recorded: the
+    selection's perturbed median (the run's own draws) or, for a deterministic run, its episode."""
+    for path in sorted((Path(__file__).parent.parent / "models").glob("*.json")):
+        assert (path.parent / f"{path.stem}.generations.csv").is_file()
+        assert reproduces_its_record(path)
+    assert {p.stem for p in (Path(__file__).parent.parent / "models").glob("*.json")} >= {"decloco", "scn0", "mlp4"}
+
+
+def reproduces_its_record(path: Path) -> bool:
+    from decloco.bodies import build_model, standard_body
+    from decloco.evolution.training import SELECTION_STREAM
+    from decloco.fitness import evaluate
     from decloco.reporting.evaluation import evaluate_solutions, select_bodies
     from decloco.reporting.runs import load_solution
+    from decloco.simulation import make_engine
+    from decloco.simulation.perturbation import episode_perturbations
 
-    shipped = sorted((Path(__file__).parent.parent / "models").glob("*.json"))
-    assert {p.stem for p in shipped} >= {"decloco", "scn0", "mlp4"}
-    for path in shipped:
-        solution = load_solution(path)
-        assert (path.parent / f"{path.stem}.generations.csv").is_file()
-        body = solution.training_bodies[0]
+    solution = load_solution(path)
+    assert np.isfinite(solution.params).all()
+    body = solution.training_bodies[0]
+    measured = solution.metadata.get("perturbed")
+    if measured is None:  # a run from before model selection: its best sample's training episode
         report = evaluate_solutions(solution.controller, solution.params[None], select_bodies(body),
                                     simulation=solution.simulation, fitness=solution.fitness,
                                     training=solution.training_bodies, threads=2)
         recorded = solution.metadata["terms"][body]
-        assert report.bodies[body].mean("displacement_x")[0] == pytest.approx(recorded["displacement_x"], abs=1e-9)
-        assert report.bodies[body].mean("fitness")[0] == pytest.approx(recorded["fitness"], abs=1e-9)
-        assert np.isfinite(solution.params).all()
+        return (report.bodies[body].mean("displacement_x")[0] == pytest.approx(recorded["displacement_x"], abs=1e-9)
+                and report.bodies[body].mean("fitness")[0] == pytest.approx(recorded["fitness"], abs=1e-9))
+    robot = build_model(standard_body(body), **solution.simulation.model_options())
+    key = (solution.metadata["config"]["run"]["seed"], SELECTION_STREAM)
+    noise = episode_perturbations(body, robot.num_hinges, solution.simulation.num_controls, measured["perturbation"],
+                                  key, measured["repeats"], 1)
+    with make_engine([robot], solution.simulation, 2) as engine:
+        evaluation = evaluate(engine, solution.controller, solution.params[None], solution.fitness,
+                              repeats=measured["repeats"], target_noise=[noise])
+    recorded = measured["bodies"][body]
+    return all(float(np.median(evaluation.per_episode[body][term][0])) == pytest.approx(recorded[term]["median"], abs=1e-9)
+               for term in ("displacement_x", "fitness"))
+
+
+def test_a_selected_model_reproduces_its_perturbed_record_and_a_changed_one_does_not(tmp_path):
+    """The check above can fail: the same model with its parameters nudged does not reproduce."""
+    run = Path(__file__).parent.parent / "studies" / "optimizers" / "snes-32x20"
+    assert reproduces_its_record(run / "best.json")
+    document = json.loads((run / "best.json").read_text())
+    document["params"][0] += 0.05
+    (tmp_path / "nudged.json").write_text(json.dumps(document))
+    assert not reproduces_its_record(tmp_path / "nudged.json")
