@@ -73,3 +73,21 @@ def test_figures_are_labelled(plotted):
     assert axes.get_legend() is not None
     axes = figures.ablation_figure([("decloco", "decloco", run.generations)]).axes[0]
     assert axes.get_yscale() == "symlog" and axes.get_legend() is not None
+
+
+def test_learning_curves_show_the_centres_perturbed_fitness_where_the_run_measured_it(plotted):
+    from decloco.reporting import figures
+    from decloco.reporting.runs import load_run
+
+    generations = dict(load_run(plotted.parent / "a").generations)
+    generations.pop("center_fitness", None)
+    labels = lambda figure: [line.get_label() for line in figure.axes[0].get_lines()]  # noqa: E731
+    assert not any("centre" in label for label in labels(figures.kinetics_figure(generations, "t")))
+    centre = np.full(len(generations["generation"]), np.nan)
+    centre[1::2] = 0.25
+    generations["center_fitness"] = centre
+    kinetics = figures.kinetics_figure(generations, "t")
+    (line,) = [line for line in kinetics.axes[0].get_lines() if line.get_label() == "centre, perturbed episodes"]
+    assert np.array_equal(line.get_xdata(), generations["generation"][1::2]) and set(line.get_ydata()) == {0.25}
+    ablation = labels(figures.ablation_figure([("r", "decloco", generations)]))
+    assert "r: centre, perturbed" in ablation and "r: best so far" not in ablation

@@ -25,15 +25,20 @@ SYMLOG_THRESHOLD = 1.0  # fitness terms are O(1): linear within ±1, logarithmic
 
 
 def kinetics_figure(generations: dict[str, np.ndarray], title: str) -> Figure:
-    """Fig. 6: median fitness per generation; band from the worst to the best fitness seen so far."""
+    """Fig. 6: median fitness per generation; band from the worst to the best fitness seen so far;
+    and where the run measured it, its search centre's perturbed fitness (not a lucky sample)."""
     figure, axes = _figure()
     x = generations["generation"]
     best, worst = running_best(generations), running_worst(generations)
     axes.fill_between(x, worst, best, color="#1f77b4", alpha=0.2, label="worst to best seen so far")
     axes.plot(x, generations["median"], color="#1f77b4", linewidth=1.8, label="median of the generation")
     axes.plot(x, best, color="#1f77b4", linewidth=0.8, linestyle="--", label="best so far")
+    measured, centre = _centre(generations)
+    if measured.any():
+        axes.plot(x[measured], centre[measured], color="#d62728", marker="o", markersize=3, linewidth=1.4,
+                  label="centre, perturbed episodes")
     axes.set(xlabel="generation", ylabel="fitness", title=title)
-    _fitness_scale(axes, np.concatenate([best, worst]))
+    _fitness_scale(axes, np.concatenate([best, worst, centre[measured]]))
     axes.legend(loc="lower right")
     return figure
 
@@ -51,7 +56,13 @@ def ablation_figure(curves: Sequence[tuple[str, str, dict[str, np.ndarray]]]) ->
         x = generations["generation"]
         axes.fill_between(x, running_worst(generations), running_best(generations), color=colour, alpha=0.12)
         axes.plot(x, generations["median"], color=colour, linewidth=1.8, label=f"{label}: median")
-        axes.plot(x, running_best(generations), color=colour, linewidth=0.8, linestyle="--", label=f"{label}: best so far")
+        measured, centre = _centre(generations)
+        if measured.any():  # the distribution's own progress, in place of the luckiest sample
+            axes.plot(x[measured], centre[measured], color=colour, linewidth=1.0, linestyle=":", marker="o",
+                      markersize=2.5, label=f"{label}: centre, perturbed")
+        else:
+            axes.plot(x, running_best(generations), color=colour, linewidth=0.8, linestyle="--",
+                      label=f"{label}: best so far")
     axes.set_yscale("symlog", linthresh=SYMLOG_THRESHOLD)
     axes.set(xlabel="generation", ylabel="fitness (symlog)",
              title="Fitness kinetics by controller (band: worst to best seen so far)")
@@ -162,6 +173,14 @@ def _figure(width: float = 6.4, height: float = 4.4):
     axes = figure.subplots()
     axes.grid(True, alpha=0.3)
     return figure, axes
+
+
+def _centre(generations: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """(generations where the centre was measured, its perturbed fitness): none in older logs."""
+    centre = generations.get("center_fitness")
+    if centre is None:
+        centre = np.full(len(generations["generation"]), np.nan)
+    return np.isfinite(centre), centre
 
 
 def _fitness_scale(axes, values: np.ndarray) -> None:
