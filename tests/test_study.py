@@ -78,6 +78,8 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
                     "## Transfer to held-out bodies", "## Generalist vs specialist", "## Ablation", "## Fitness study",
                     "## Compute", "## Which of the paper's claims hold"):
         assert heading in text
+    goal = text.split("Every shipped model against the same goal", 1)[1].split("##", 1)[0]
+    assert [line.split("|")[1].strip() for line in goal.splitlines() if line.startswith("| ")][1:] == ["decloco", "scn0"]
     luck = text.split("## How much was luck", 1)[1].split("## Figures", 1)[0]
     assert "| decloco | this one |" in luck and "| decloco-before | previous |" in luck
     transfer = text.split("## Transfer to held-out bodies", 1)[1].split("##", 1)[0]

@@ -64,6 +64,16 @@ def _goal_section(study: Study) -> list[str]:
             f"; the test/train ratio is {percent(check.ratio)}, {GOAL_RATIO - check.ratio:.2f} short")
         lines += [f"**Not met**: short of {GOAL_DISTANCE_M} m: {', '.join(missing) or 'none'}{ratio_gap}. "
                   "What was tried is in the fitness study below.", ""]
+    shipped = study.role("shipped")
+    if len(shipped) > 1:
+        lines += ["Every shipped model against the same goal (dx in m):", "",
+                  _row("model", *SIX, "test / train", "goal"), "|---|" + "---:|" * (len(SIX) + 2)]
+        for other in shipped:
+            result = goal_check(other)
+            lines.append(_row(other.name, *(f"{result.displacement_x[body]:+.2f}" if body in result.displacement_x
+                                            else "" for body in SIX),
+                              percent(result.ratio), "met" if result.met else "not met"))
+        lines.append("")
     return lines
 
 
