@@ -186,8 +186,10 @@ def _specialist_section(study: Study) -> list[str]:
 
 def _ablation_section(study: Study) -> list[str]:
     lines = ["## Ablation: the three controllers", "",
-             "Mean ± standard deviation over seeds. Training fitness is the best found in the run under "
-             "the group's own formulation; dx counts are over all bodies listed above.", "",
+             "Mean ± standard deviation over seeds. Training fitness: under the group's own formulation, "
+             + ("the aggregate over its training bodies of each body's mean fitness over the re-runs"
+                if study.perturb is not None else "the best found in the run")
+             + "; dx counts are over all bodies listed above.", "",
              "| group | controller | parameters | seeds | training fitness | train dx | test dx | "
              f"all-body dx | bodies ≥ {GOAL_DISTANCE_M} m |",
              "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
