@@ -1,9 +1,10 @@
 """A study: its run directories re-run on every body, written into docs/results.md, figures and models.
 
 The manifest (``manifest.py``) lists groups of run directories, each group one configuration
-trained with one or more seeds. Every run's best solution is re-run on all 22 standard bodies
-(plus any body it trained on) with its own simulation and fitness settings, deterministically,
-so the same runs always give the same document (``markdown.py``) and verdicts (``claims.py``).
+trained with one or more seeds. Every shipped and baseline run's best solution is re-run on all
+22 standard bodies and the bodies it trained on (the other groups' on the six goal bodies and
+their own), with its own simulation and fitness settings and the same perturbation draws, so
+the same runs always give the same document (``markdown.py``) and verdicts (``claims.py``).
 Roles: ``shipped`` groups are the generalists whose best seed (highest training fitness) is
 written to ``models/NAME.json`` with ``models/NAME.generations.csv``; ``baseline`` groups are
 reported beside them; ``specialist`` groups train on a single body and are compared with the
@@ -122,7 +123,11 @@ def load_study(manifest: str | Path, *, threads: int | None = None) -> Study:
         for run in entry.runs:
             best = run.best
             own = [body for body in _pool_bodies(run) if body.name in measured[id(run)] and body.name not in bodies]
-            report = evaluate_solutions(best.controller, best.params[None], every_body + own,
+            # Groups outside the all-body tables (specialists, calibrations, previous models) need
+            # only the six goal bodies and their own training bodies.
+            shown = every_body if entry.role in ("shipped", "baseline") else [
+                body for body in every_body if body.name in SIX or body.name in measured[id(run)]]
+            report = evaluate_solutions(best.controller, best.params[None], shown + own,
                                         simulation=best.simulation, fitness=best.fitness,
                                         training=best.training_bodies, repeats=entries.repeats,
                                         perturb=entries.perturb, threads=threads)
