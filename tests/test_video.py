@@ -66,6 +66,23 @@ def test_the_render_command_writes_the_video_and_says_so(run_cli, tmp_path):
     assert not list(tmp_path.glob(".v.mp4*"))  # no temporary file left behind
 
 
+def test_median_of_films_the_perturbed_episode_evaluate_puts_in_the_middle(run_cli, tmp_path):
+    import json
+
+    run = make_run(tmp_path / "run", seconds=0.3)
+    code, out, _ = run_cli("evaluate", str(run), "--bodies", "spider", "--repeats", "5", "--json")
+    assert code == 0
+    episodes = json.loads(out)["bodies"]["spider"]["episodes"]["displacement_x"][0]
+    code, out, err = run_cli("render", str(run), "--body", "spider", "-o", str(tmp_path / "v.gif"),
+                             "--size", "32x24", "--fps", "5", "--median-of", "5")
+    assert code == 0, err
+    assert "the median of 5 perturbed episodes (σ 0.0001)" in out
+    filmed = float(out.split("forward displacement ", 1)[1].split(" m", 1)[0])
+    assert filmed == pytest.approx(sorted(episodes)[2], abs=5e-4) and len(set(np.round(episodes, 6))) > 1
+    code, _, err = run_cli("render", str(run), "--body", "spider", "-o", str(tmp_path / "w.gif"), "--perturb", "1e-3")
+    assert code != 0 and "--perturb needs --median-of" in err and not (tmp_path / "w.gif").exists()
+
+
 def test_frames_are_interpolated_between_the_recorded_states():
     times = np.array([0.0, 0.017, 0.034])
     quat_a, quat_b = np.array([1.0, 0, 0, 0]), np.array([np.cos(0.1), 0, 0, np.sin(0.1)])

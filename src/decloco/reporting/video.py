@@ -2,7 +2,8 @@
 
 The episode runs through the same engine as training (``record_states=True``: the full physics
 state at every control step, 1/0.017 ≈ 58.8 Hz), so the video shows exactly the episode that
-was scored. Frames at ``fps`` are interpolated between recorded states (positions and joint
+was scored: the unperturbed one, or with ``median_of=K`` the micro-perturbed episode of median
+forward displacement among the K that ``decloco evaluate --repeats K`` measures. Frames at ``fps`` are interpolated between recorded states (positions and joint
 angles linearly, the free joint's quaternion by normalised lerp) and drawn from the model's
 ``track`` camera, which follows the robot's centre of mass over the grid floor.
 
@@ -43,6 +44,8 @@ from decloco.bodies.mjcf import RobotModel  # noqa: E402
 from decloco.controllers import Controller  # noqa: E402
 from decloco.errors import UserError  # noqa: E402
 from decloco.simulation import SimulationConfig, make_engine  # noqa: E402
+from decloco.simulation.engine import BodyEpisodes  # noqa: E402
+from decloco.simulation.perturbation import DEFAULT_SIGMA, episode_perturbations  # noqa: E402
 
 FORMATS = (".mp4", ".gif")
 CAMERA = "track"
@@ -74,10 +77,23 @@ def frame_qpos(states: np.ndarray, nq: int, times: np.ndarray) -> np.ndarray:
 
 
 def record_episode(controller: Controller, params: np.ndarray, robot: RobotModel, simulation: SimulationConfig,
-                   *, threads: int = 1):
-    """The one episode of ``params`` on ``robot``, with its states recorded: a BodyEpisodes of 1."""
+                   *, threads: int = 1, median_of: int | None = None, perturb: float = DEFAULT_SIGMA,
+                   seed: int = 0):
+    """The episode of ``params`` on ``robot`` with its states recorded, as a BodyEpisodes of 1:
+    the unperturbed episode, or with ``median_of`` = K the one of median dx (the lower middle
+    for an even K) among evaluate's K micro-perturbed episodes (σ ``perturb``, key (seed,))."""
+    options, episodes = {}, 1
+    if median_of is not None:
+        episodes = median_of
+        options["target_noise"] = [episode_perturbations(robot.body.name, robot.num_hinges, simulation.num_controls,
+                                                         perturb, (seed,), median_of, 1)]
     with make_engine([robot], simulation, threads) as engine:
-        return engine.run(controller, np.asarray(params, dtype=np.float64)[None], record_states=True)[0]
+        tiled = np.repeat(np.asarray(params, dtype=np.float64)[None], episodes, axis=0)
+        recorded = engine.run(controller, tiled, record_states=True, **options)[0]
+    pick = int(np.argsort(recorded.displacement_x, kind="stable")[(episodes - 1) // 2])
+    return BodyEpisodes(recorded.body_name, recorded.targets[pick:pick + 1], recorded.core_start[pick:pick + 1],
+                        recorded.core_end[pick:pick + 1], recorded.diverged[pick:pick + 1],
+                        recorded.states[pick:pick + 1])
 
 
 class FrameRenderer:
@@ -131,8 +147,10 @@ class FrameRenderer:
 
 def render_video(controller: Controller, params: np.ndarray, body: Body, output: str | Path, *,
                  simulation: SimulationConfig = SimulationConfig(), size: tuple[int, int] = (640, 480),
-                 fps: float = 30.0, threads: int = 1) -> dict:
-    """Simulate ``params`` on ``body`` for ``simulation.seconds`` and write the video to ``output``.
+                 fps: float = 30.0, threads: int = 1, median_of: int | None = None,
+                 perturb: float = DEFAULT_SIGMA) -> dict:
+    """Simulate ``params`` on ``body`` for ``simulation.seconds`` and write the video to ``output``
+    (the unperturbed episode, or the median one of ``median_of`` perturbed episodes).
 
     Returns what was written: frames, fps, size, seconds, whether the episode diverged, and
     the forward displacement.
@@ -149,7 +167,8 @@ def render_video(controller: Controller, params: np.ndarray, body: Body, output:
     if not (fps > 0 and np.isfinite(fps)):
         raise UserError(f"frames per second must be a positive number, got {fps}")
     robot = build_model(body, **simulation.model_options())
-    episode = record_episode(controller, params, robot, simulation, threads=threads)
+    episode = record_episode(controller, params, robot, simulation, threads=threads, median_of=median_of,
+                             perturb=perturb)
     count = frame_count(simulation.seconds, fps)
     times = np.arange(count) / fps
     qpos = frame_qpos(episode.states[0], robot.model.nq, times)
