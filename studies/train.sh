@@ -42,6 +42,6 @@ if [[ ${1:-} != --report-only ]]; then
   train perturbed/paper-decloco-s0 paper decloco 0 40
 fi
 "$DECLOCO" report studies/study.toml --out docs/results.md --models models
-# The README's GIF: the shipped DecLoco on a test body it never trained on.
-MUJOCO_GL=${MUJOCO_GL:-egl} "$DECLOCO" render models/decloco.json --body "${GIF_BODY:-babyb}" \
-  -o "docs/decloco-${GIF_BODY:-babyb}.gif" --size 240x180 --fps 10
+# The README's GIF: the shipped DecLoco on a test body it never trained on, its median episode of 16.
+MUJOCO_GL=${MUJOCO_GL:-egl} "$DECLOCO" render models/decloco.json --body "${GIF_BODY:-gecko}" --median-of 16 \
+  -o "docs/decloco-${GIF_BODY:-gecko}.gif" --size 240x180 --fps 10
