@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from decloco.bodies.sets import body_names
+from decloco.bodies import Body, body_set
 from decloco.controllers import Controller, read_params
 from decloco.errors import UserError
 from decloco.evolution.config import config_from_dict, read_toml
@@ -73,9 +73,13 @@ class Run:
         return self.best.controller.name
 
     @cached_property
+    def pool_bodies(self) -> tuple[Body, ...]:
+        """Every body the run trained on (its ``[run] bodies`` resolved), once."""
+        return tuple(body_set(",".join(self.best.training_bodies)))
+
+    @property
     def pool(self) -> tuple[str, ...]:
-        """The names of every body the run trained on (its ``[run] bodies`` resolved)."""
-        return body_names(self.best.training_bodies)
+        return tuple(body.name for body in self.pool_bodies)
 
 
 def load_solution(path: str | Path) -> SavedSolution:

@@ -86,11 +86,6 @@ class Interval:
     def defined(self) -> bool:
         return np.isfinite(self.low) and np.isfinite(self.high)
 
-    def verdict(self, threshold: float) -> str:
-        """'holds' when the whole interval is at or above ``threshold``, 'does not hold' when it
-        is below, 'undecided' when it straddles it; see ``decide`` for undefined intervals."""
-        return decide([self], threshold)
-
     def text(self, form: str = "+.2f", unit: str = "") -> str:
         """'+0.40 m [+0.31, +0.52]': the value, its unit and its interval."""
         if not self.defined:

@@ -22,7 +22,7 @@ import numpy as np
 from decloco.atomic import atomic_write_bytes, atomic_write_text
 from decloco.controllers import write_params
 from decloco.evolution.rundir import CSV_FILE
-from decloco.evolution.training import MEASURED_BODIES, measured_bodies
+from decloco.evolution.training import measured_bodies
 from decloco.fitness import solution_fitness
 from decloco.reporting import figures, markdown
 from decloco.reporting.claims import SIX
@@ -122,7 +122,7 @@ def load_study(manifest: str | Path, *, threads: int | None = None) -> Study:
         group = Group(entry.name, entry.role, entry.label, entry.note)
         for run in entry.runs:
             best = run.best
-            own = [body for body in _pool_bodies(run) if body.name in measured[id(run)] and body.name not in bodies]
+            own = [body for body in run.pool_bodies if body.name in measured[id(run)] and body.name not in bodies]
             # Groups outside the all-body tables (specialists, calibrations, previous models) need
             # only the six goal bodies and their own training bodies.
             shown = every_body if entry.role in ("shipped", "baseline") else [
@@ -156,11 +156,6 @@ def _measured_training(run: Run) -> list[str]:
     """The training bodies a run is re-run on: all of a pool of at most MEASURED_BODIES, else the
     run's own measured draw of them (the bodies its model was selected on)."""
     return measured_bodies(run.pool, int(run.best.metadata.get("config", {}).get("run", {}).get("seed", 0)))
-
-
-def _pool_bodies(run: Run) -> list:
-    """The run's training bodies as bodies; only a large pool needs them (its draw is not in the table)."""
-    return select_bodies(",".join(run.best.training_bodies)) if len(run.pool) > MEASURED_BODIES else []
 
 
 def ship_models(study: Study, models: Path) -> list[Path]:
