@@ -155,3 +155,12 @@ def test_training_on_a_pool_draws_bodies_per_generation_logs_them_and_resumes_ex
     code, _, err = run_cli("train", "--preset", "smoke", "--bodies", "spider,gecko", "--out", str(tmp_path / "x"),
                            "--config", str(tmp_path / "bad.toml"))
     assert code == 1 and "bodies_per_generation (3) must not exceed the 2 bodies" in err
+
+
+def test_a_large_pool_is_named_by_its_sets_when_training_starts(run_cli, tmp_path):
+    config = tmp_path / "pool.toml"
+    config.write_text('[run]\nbodies = ["generated:12:1", "gecko"]\nbodies_per_generation = 2\ngenerations = 1\n'
+                      '[simulation]\nseconds = 0.2\n')
+    code, out, _ = run_cli("train", "--preset", "smoke", "--config", str(config), "--out", str(tmp_path / "run"))
+    assert code == 0 and "on 13 bodies (generated:12:1, gecko, 2 per generation): popsize" in out
+    assert "gen-1-0000" not in out.splitlines()[0]

@@ -41,6 +41,7 @@ runs = ["decloco-s0"]
 
 [[group]]
 name = "pool"
+role = "generalist"
 runs = ["pool-s0"]
 note = "20 generated bodies, 2 per generation"
 
@@ -78,13 +79,17 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
                     "## Transfer to held-out bodies", "## Generalist vs specialist", "## Ablation", "## Fitness study",
                     "## Compute", "## Which of the paper's claims hold"):
         assert heading in text
-    goal = text.split("Every shipped model against the same goal", 1)[1].split("##", 1)[0]
-    assert [line.split("|")[1].strip() for line in goal.splitlines() if line.startswith("| ")][1:] == ["decloco", "scn0"]
+    goal = text.split("Every shipped model (and every generalist group's selected seed)", 1)[1].split("##", 1)[0]
+    assert [line.split("|")[1].strip() for line in goal.splitlines() if line.startswith("| ")][1:] == [
+        "decloco", "scn0", "pool"]
     luck = text.split("## How much was luck", 1)[1].split("## Figures", 1)[0]
     assert "| decloco | this one |" in luck and "| decloco-before | previous |" in luck
     transfer = text.split("## Transfer to held-out bodies", 1)[1].split("##", 1)[0]
-    assert "3 bodies nobody trained on (`generated:3:9`)" in transfer
-    assert sum(line.startswith(("| decloco |", "| scn0 |")) for line in transfer.splitlines()) == 2
+    assert "3 bodies nobody trained on (`generated:3:9`, the median over 4 micro-perturbed" in transfer
+    rows = [line for line in transfer.splitlines() if line.startswith(("| decloco |", "| scn0 |", "| pool |"))]
+    assert len(rows) == 3
+    assert "| decloco | decloco | spider, gecko (2) | 2 |" in rows[0] and "generated:20:1 (20) | 1 |" in rows[2]
+    assert "- decloco: pool − decloco " in transfer and "The generalist, `models/generalist.json`" in transfer
     assert "95 % percentile bootstrap interval over seeds" in text
     assert sum(line.startswith("| spider | ") for line in text.splitlines()) == 1 and "| babyb | test |" in text
     figures = sorted(p.name for p in (tmp_path / "docs" / "results").iterdir())
@@ -106,12 +111,17 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
     controller, params, metadata = read_params(models / "decloco.json")
     assert controller.name == "decloco" and metadata["study"]["run"] == f"decloco-s{chosen}"
     assert metadata["config"]["run"]["seed"] == chosen and (models / "scn0.json").is_file()
-    assert not (models / "paper.json").exists()
-    # The same runs give the same bytes.
+    assert not (models / "paper.json").exists() and not (models / "pool.json").exists()
+    assert (models / "generalist.json").is_file() and (models / "generalist.generations.csv").is_file()
+    # The same runs give the same bytes: from the cache (nothing simulated) and simulated afresh.
     first = {p.name: p.read_bytes() for p in (tmp_path / "docs" / "results").iterdir()}
-    assert run_cli("report", str(study_dir / "study.toml"), "--out", str(out), "--models", str(models))[0] == 0
+    code, stdout, _ = run_cli("report", str(study_dir / "study.toml"), "--out", str(out), "--models", str(models))
+    assert code == 0 and f"read from {study_dir / 'cache'}, 0 simulated" in stdout
     assert out.read_text() == text
     assert {p.name: p.read_bytes() for p in (tmp_path / "docs" / "results").iterdir()} == first
+    code, stdout, _ = run_cli("report", str(study_dir / "study.toml"), "--out", str(out), "--models", str(models),
+                              "--no-cache", "--threads", "2")
+    assert code == 0 and "episodes:" not in stdout and out.read_text() == text
 
 
 def test_a_large_pool_is_re_run_on_the_bodies_its_run_measured_and_counted_per_drawn_body(run_cli, study_dir, tmp_path):
@@ -130,6 +140,62 @@ def test_a_large_pool_is_re_run_on_the_bodies_its_run_measured_and_counted_per_d
     cells = [cell.strip() for cell in row.strip("|").split("|")]
     measures = 2 + len(pool.run.best.metadata["candidates"])  # a centre check per generation, the candidates
     assert cells[1:4] == ["2", f"{8 * 2 * 2 * 2:,}", f"{measures * MEASURED_BODIES * 4:,}"]  # popsize·gens·k·repeats
+
+
+def test_the_generalist_is_the_group_that_transfers_best_and_ships_with_its_pool(run_cli, study_dir, tmp_path):
+    from decloco.reporting.episode_cache import EpisodeCache
+    from decloco.reporting.study import held_out_median, load_study
+
+    study = load_study(study_dir / "study.toml", threads=2, cache=EpisodeCache(study_dir / "cache"))
+    assert [group.name for group in study.transfer_groups] == ["decloco", "scn0", "pool"]
+    assert all(len(result.transfer.bodies) == 3 and result.transfer.repeats == 4
+               for group in study.transfer_groups for result in group.runs)
+    medians = {group.name: held_out_median(group) for group in study.transfer_groups}
+    assert len(set(medians.values())) == 3 and study.generalist.name == max(medians, key=medians.get)
+    models = tmp_path / "models"
+    assert run_cli("report", str(study_dir / "study.toml"), "--out", str(tmp_path / "r.md"), "--models", str(models))[0] == 0
+    controller, params, metadata = read_params(models / "generalist.json")
+    selected = study.generalist.selected
+    assert np.array_equal(params, selected.run.best.params) and metadata["study"]["group"] == study.generalist.name
+    assert metadata["study"]["pool"] == list(selected.run.best.training_bodies)
+    assert metadata["study"]["physics_steps"] == selected.physics_steps > 0
+    assert metadata["study"]["transfer"]["body_set"] == "generated:3:9" and metadata["study"]["transfer"]["bodies"] == 3
+    assert metadata["study"]["transfer"]["median_displacement_x"] == \
+        selected.transfer.transfer()["other"]["median_displacement_x"]
+
+
+def test_a_cached_body_is_read_back_exactly_and_a_changed_setting_misses(tmp_path):
+    from decloco.controllers import make_controller, random_params
+    from decloco.reporting.episode_cache import EpisodeCache
+    from decloco.reporting.evaluation import evaluate_solutions, select_bodies
+    from decloco.simulation import SimulationConfig
+
+    controller, simulation = make_controller("decloco"), SimulationConfig(seconds=0.3)
+    params = random_params(controller, 2, seed=3)
+    cache = EpisodeCache(tmp_path / "cache")
+    fresh = evaluate_solutions(controller, params, select_bodies("spider,gecko"), simulation=simulation, repeats=2,
+                               perturb=1e-4, threads=2)
+    first = evaluate_solutions(controller, params, select_bodies("spider"), simulation=simulation, repeats=2,
+                               perturb=1e-4, threads=2, cache=cache)
+    assert (cache.hits, cache.misses) == (0, 1)
+    both = evaluate_solutions(controller, params, select_bodies("spider,gecko"), simulation=simulation, repeats=2,
+                              perturb=1e-4, threads=2, cache=cache)
+    assert (cache.hits, cache.misses) == (1, 2) and len(list(cache.folder.iterdir())) == 1
+    for name in ("spider", "gecko"):
+        for term, values in fresh.bodies[name].terms.items():
+            assert np.array_equal(both.bodies[name].terms[term], values)
+    assert np.array_equal(both.fitness, fresh.fitness) and np.array_equal(first.bodies["spider"].terms["fitness"],
+                                                                         fresh.bodies["spider"].terms["fitness"])
+    evaluate_solutions(controller, params, select_bodies("spider"), simulation=simulation, repeats=2, perturb=2e-4,
+                       threads=2, cache=cache)
+    evaluate_solutions(controller, params[:1], select_bodies("spider"), simulation=simulation, repeats=2,
+                       perturb=1e-4, threads=2, cache=cache)
+    assert (cache.hits, cache.misses) == (1, 4) and len(list(cache.folder.iterdir())) == 3
+    for path in cache.folder.iterdir():  # a damaged file is simulated again
+        path.write_bytes(b"not a zip")
+    evaluate_solutions(controller, params, select_bodies("spider"), simulation=simulation, repeats=2, perturb=1e-4,
+                       threads=2, cache=cache)
+    assert cache.misses == 5
 
 
 def test_report_numbers_are_the_runs_re_run(run_cli, study_dir, tmp_path):
@@ -160,6 +226,12 @@ def test_report_numbers_are_the_runs_re_run(run_cli, study_dir, tmp_path):
     ('transfer = "generated:x"\n[[group]]\nname = "decloco"\nrole = "shipped"\nruns = ["decloco-s0"]\n', "transfer: "),
     ('transfer = "test"\n[[group]]\nname = "decloco"\nrole = "shipped"\nruns = ["gecko-s0"]\n',
      "decloco trained on 'gecko', so it is not held out"),
+    ('goal = "g"\ntransfer = "test"\n[[group]]\nname = "g"\nrole = "generalist"\nruns = ["gecko-s0"]\n',
+     "g trained on 'gecko', so it is not held out"),
+    ('[[group]]\nname = "decloco"\nrole = "generalist"\nruns = ["decloco-s0"]\n',
+     "generalist groups are compared on held-out bodies: add transfer"),
+    ('transfer = "generated:3:9"\ntransfer_repeats = 0\n[[group]]\nname = "decloco"\nruns = ["decloco-s0"]\n',
+     "transfer_repeats must be a whole number from 1 to"),
 ])
 def test_a_bad_manifest_is_one_line_and_writes_nothing(run_cli, study_dir, tmp_path, manifest, message):
     path = study_dir / f"bad-{abs(hash(manifest))}.toml"
@@ -179,7 +251,7 @@ def test_shipped_models_load_and_evaluate_to_what_training_recorded():
 
 
 def reproduces_its_record(path: Path) -> bool:
-    from decloco.bodies import build_model, standard_body
+    from decloco.bodies import build_model
     from decloco.evolution.training import SELECTION_STREAM
     from decloco.fitness import evaluate
     from decloco.reporting.evaluation import evaluate_solutions, select_bodies
@@ -189,8 +261,8 @@ def reproduces_its_record(path: Path) -> bool:
 
     solution = load_solution(path)
     assert np.isfinite(solution.params).all()
-    body = solution.training_bodies[0]
     measured = solution.metadata.get("perturbed")
+    body = solution.training_bodies[0] if measured is None else next(iter(measured["bodies"]))
     if measured is None:  # a run from before model selection: its best sample's training episode
         report = evaluate_solutions(solution.controller, solution.params[None], select_bodies(body),
                                     simulation=solution.simulation, fitness=solution.fitness,
@@ -198,7 +270,8 @@ def reproduces_its_record(path: Path) -> bool:
         recorded = solution.metadata["terms"][body]
         return (report.bodies[body].mean("displacement_x")[0] == pytest.approx(recorded["displacement_x"], abs=1e-9)
                 and report.bodies[body].mean("fitness")[0] == pytest.approx(recorded["fitness"], abs=1e-9))
-    robot = build_model(standard_body(body), **solution.simulation.model_options())
+    pool = {candidate.name: candidate for candidate in select_bodies(",".join(solution.training_bodies))}
+    robot = build_model(pool[body], **solution.simulation.model_options())
     key = (solution.metadata["config"]["run"]["seed"], SELECTION_STREAM)
     noise = episode_perturbations(body, robot.num_hinges, solution.simulation.num_controls, measured["perturbation"],
                                   key, measured["repeats"], 1)

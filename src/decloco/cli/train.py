@@ -27,6 +27,8 @@ RUN_FLAGS = {"controller": "controller", "bodies": "bodies", "generations": "gen
              "seed": "seed", "threads": "threads", "actors": "actors"}
 RESUME_FLAGS = ("generations", "threads", "actors", "ray_address")  # what a resumed run may change
 
+SHOWN_BODIES = 8  # a longer pool is named by its sets in the first line of a run
+
 
 def register(cli: click.Group) -> None:
     cli.add_command(train_command)
@@ -136,8 +138,12 @@ class ProgressDisplay(Observer):
             return
         threads = f"{info.engine_threads} threads in {info.where}" if info.engine_threads else info.where
         action = f"resuming at generation {info.done + 1}" if info.done else "training"
+        bodies = [body.name for body in info.config.bodies()]
+        if len(bodies) > SHOWN_BODIES:  # a pool: what it was named by, not every body
+            drawn = f", {run.bodies_per_generation} per generation" if run.bodies_per_generation else ""
+            bodies = [f"{len(bodies)} bodies ({', '.join(run.bodies)}{drawn})"]
         self.console.print(
-            f"{action} {run.controller} on {', '.join(b.name for b in info.config.bodies())}: popsize {run.popsize}, "
+            f"{action} {run.controller} on {', '.join(bodies)}: popsize {run.popsize}, "
             f"{info.total} generations, seed {run.seed}, {threads} -> {info.path}",
             highlight=False, soft_wrap=True,
         )

@@ -11,6 +11,7 @@ import numpy as np
 
 from decloco.bodies import TEST_BODIES, TRAIN_BODIES
 from decloco.controllers import CONTROLLERS
+from decloco.reporting.evaluation import TRANSFER_THRESHOLDS_M
 from decloco.reporting.statistics import (
     Interval, bootstrap_difference, bootstrap_mean, bootstrap_ratio, cliffs_delta, cohens_d, decide,
     generalisation_ratio,
@@ -205,3 +206,125 @@ def number(value: float, form: str = "+.2f") -> str:
 
 def percent(value: float) -> str:
     return "n/a" if not math.isfinite(value) else f"{value:.0%}"
+
+
+GENERALIST = "generalist"  # models/generalist.json: the best-transferring group's selected seed
+GENERALIST_SHARE_M = TRANSFER_THRESHOLDS_M[0]  # the generalist's goal: this far (0.15 m) on at least
+# GENERALIST_SHARE of the held-out bodies
+GENERALIST_SHARE = 0.80
+GENERALIST_RATIO = 0.70  # ... and its held-out median at least this share of its training-pool median
+STRETCH_OF_SPECIALIST = 0.80  # the stretch: on gecko within this share of the gecko specialist
+
+
+@dataclass(frozen=True)
+class TransferRow:
+    """A group on the held-out bodies, each statistic a mean over its seeds with its interval."""
+
+    group: str
+    controller: str
+    pool: str  # what the runs trained on, as their config names it
+    pool_size: int
+    seeds: int
+    held_out: Interval  # median over held-out bodies of each body's median dx
+    share_low: Interval  # share of held-out bodies at least TRANSFER_THRESHOLDS_M[0]
+    share_high: Interval
+    training: Interval  # median over the measured training bodies of each body's median dx
+    ratio: Interval  # held-out median over training median (paired by seed)
+    test: dict[str, Interval]  # babyb, gecko: dx
+
+
+@dataclass(frozen=True)
+class PoolComparison:
+    """A generalist group against the shipped group of its controller: held-out median dx."""
+
+    controller: str
+    group: str
+    baseline: str
+    difference: Interval  # group − baseline, difference of seed means
+    verdict: str  # 'transfers better' | 'does not transfer better' | 'undecided' (+ one-seed note)
+
+
+@dataclass(frozen=True)
+class GeneralistCheck:
+    """The generalist goal on models/generalist.json (the best-transferring group's selected seed)."""
+
+    group: str
+    run: str
+    test: dict[str, float]  # babyb, gecko: median dx over the study's repeats
+    held_out: float
+    share: float  # of held-out bodies at least GENERALIST_SHARE_M
+    training: float
+    ratio: float
+    met: bool
+    specialist: float | None  # the gecko specialist's seed-mean dx on gecko, if the study has one
+
+    @property
+    def stretch(self) -> bool | None:
+        """Within STRETCH_OF_SPECIALIST of the gecko specialist on gecko (None: no specialist)."""
+        if self.specialist is None:
+            return None
+        return self.test.get("gecko", math.nan) >= STRETCH_OF_SPECIALIST * self.specialist
+
+
+def _held_out_numbers(result) -> dict[str, float]:
+    summary = result.transfer.transfer()["other"]
+    low, high = TRANSFER_THRESHOLDS_M
+    held_out = summary["median_displacement_x"][0]
+    training = result.training_median
+    return {"held_out": held_out, "share_low": summary[f"share_at_least_{low:g}_m"][0],
+            "share_high": summary[f"share_at_least_{high:g}_m"][0], "training": training}
+
+
+def transfer_rows(study: Study) -> list[TransferRow]:
+    rows = []
+    for group in study.transfer_groups:
+        numbers = [_held_out_numbers(result) for result in group.runs]
+        column = {key: [n[key] for n in numbers] for key in numbers[0]}
+        first = group.runs[0].run
+        rows.append(TransferRow(
+            group.name, first.controller_name, ", ".join(first.best.training_bodies), len(first.pool), len(group.runs),
+            bootstrap_mean(column["held_out"]), bootstrap_mean(column["share_low"]),
+            bootstrap_mean(column["share_high"]), bootstrap_mean(column["training"]),
+            bootstrap_ratio(column["held_out"], column["training"]),
+            {body: bootstrap_mean(seed_values(group, body)) for body in TEST_BODIES}))
+    return rows
+
+
+def pool_comparisons(study: Study) -> list[PoolComparison]:
+    """Per controller, every generalist group's held-out median dx against the shipped group of
+    the same controller (the study's usual training pool)."""
+    comparisons = []
+    for group in study.transfer_groups:
+        if group.role != "generalist":
+            continue
+        controller = group.runs[0].run.controller_name
+        baseline = next((other for other in study.transfer_groups if other.role == "shipped"
+                         and other.runs[0].run.controller_name == controller), None)
+        if baseline is None:
+            continue
+        difference = bootstrap_difference(_seed_held_out(group), _seed_held_out(baseline))
+        verdict = decide([difference], 0.0)
+        verdict = verdict.replace("does not hold", "does not transfer better").replace("holds", "transfers better")
+        comparisons.append(PoolComparison(controller, group.name, baseline.name, difference, verdict))
+    return comparisons
+
+
+def _seed_held_out(group: Group) -> list[float]:
+    return [_held_out_numbers(result)["held_out"] for result in group.runs]
+
+
+def generalist_check(study: Study) -> GeneralistCheck | None:
+    group = study.generalist
+    if group is None:
+        return None
+    result = group.selected
+    numbers = _held_out_numbers(result)
+    share = numbers["share_low"]
+    test = {body: result.displacement(body) for body in TEST_BODIES if body in result.report.bodies}
+    ratio = numbers["held_out"] / numbers["training"] if numbers["training"] > 0 else math.nan
+    met = (len(test) == len(TEST_BODIES) and all(value >= GOAL_DISTANCE_M for value in test.values())
+           and share >= GENERALIST_SHARE and ratio >= GENERALIST_RATIO)
+    specialist = next((other for other in study.role("specialist")
+                       if "gecko" in other.runs[0].training and "gecko" in other.runs[0].report.bodies), None)
+    return GeneralistCheck(group.name, result.run.name, test, numbers["held_out"], share, numbers["training"],
+                           ratio, met, specialist.mean_displacement("gecko") if specialist else None)

@@ -24,8 +24,9 @@ from decloco.bodies import TRAIN_BODIES, Body, body_set, build_model, role
 from decloco.bodies.sets import body_names
 from decloco.controllers import Controller
 from decloco.errors import UserError
-from decloco.fitness import FITNESS_TERMS, FitnessConfig, evaluate
+from decloco.fitness import FITNESS_TERMS, FitnessConfig, evaluate, solution_fitness
 from decloco.limits import check_batch
+from decloco.reporting.episode_cache import EpisodeCache
 from decloco.reporting.statistics import GroupComparison, compare_groups, generalisation_ratio
 from decloco.simulation import SimulationConfig, make_engine
 from decloco.simulation.perturbation import episode_perturbations
@@ -160,13 +161,15 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
                        fitness: FitnessConfig = FitnessConfig(),
                        training: Sequence[str] = TRAIN_BODIES, repeats: int = 1,
                        noise: float | None = None, perturb: float | None = None, seed: int = 0,
-                       threads: int | None = None) -> Report:
+                       threads: int | None = None, cache: EpisodeCache | None = None) -> Report:
     """Run every row of ``params`` (solutions x num_params) ``repeats`` times on every body.
 
     perturb: a σ > 0 makes the repeats micro-perturbed episodes (``simulation.perturbation``:
     N(0, σ) on every joint target, draws from (seed, repeat, body)); None or 0 keeps the
     deterministic episodes of the paper. noise (a robustness test, not combined with perturb):
     a σ ≥ 0 adds a uniform random initial yaw in [−π, π) and N(0, σ) noise on every joint target.
+    cache: bodies it already holds for these settings are read, not simulated; the rest are
+    simulated in one engine call and added to it.
     """
     params = np.atleast_2d(np.asarray(params, dtype=np.float64))
     if params.shape[1] != controller.num_params:
@@ -186,6 +189,39 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
         raise UserError("no bodies to evaluate")
     check_batch(len(params) * repeats, simulation.num_controls, [body.num_hinges for body in bodies],
                 copies=1 if noise is None and perturb is None else 2)
+    key = cache.key(controller, params, simulation, fitness, repeats=repeats, noise=noise, perturb=perturb,
+                    seed=seed) if cache is not None else ""
+    stored = cache.load(key, list(bodies)) if cache is not None else {}
+    simulated = _simulate(controller, params, [body for body in bodies if body.name not in stored],
+                          simulation, fitness, repeats, noise, perturb, seed, threads)
+    if cache is not None:
+        cache.store(key, [(body, simulated[body.name]) for body in bodies if body.name in simulated])
+    training = body_names(training)
+    reports = {}
+    for body in bodies:
+        terms = stored.get(body.name) or simulated[body.name]
+        reports[body.name] = BodyReport(body.name, role(body.name, training), body.num_hinges, terms)
+    aggregate = solution_fitness([body.mean("fitness") for body in reports.values()], fitness)
+    report = Report(controller, simulation, fitness, repeats, noise, seed, aggregate, reports, perturb=perturb)
+    train, test = report.group("train"), report.group("test")
+    if train and test:
+        # One sample per body: its median over the repeats (the value itself without perturbation).
+        for term in ("fitness", "displacement_x"):
+            report.effect_sizes[term] = compare_groups(
+                [b.median(term) for b in train], [b.median(term) for b in test]
+            )
+        report.generalisation = generalisation_ratio(
+            [b.median("displacement_x") for b in train], [b.median("displacement_x") for b in test]
+        )
+    return report
+
+
+def _simulate(controller: Controller, params: np.ndarray, bodies: Sequence[Body], simulation: SimulationConfig,
+              fitness: FitnessConfig, repeats: int, noise: float | None, perturb: float | None, seed: int,
+              threads: int | None) -> dict[str, dict[str, np.ndarray]]:
+    """Body name -> term -> (solutions x repeats): every episode of ``bodies`` in one engine call."""
+    if not bodies:
+        return {}
     solutions = len(params)
     robots = [build_model(body, **simulation.model_options()) for body in bodies]
     options = {}
@@ -198,30 +234,16 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
                                   repeats, solutions) for robot in robots]}
     with make_engine(robots, simulation, threads) as engine:
         evaluation = evaluate(engine, controller, params, fitness, repeats=repeats, **options)
-
     seconds = simulation.steps * simulation.timestep
-    training = body_names(training)
-    reports: dict[str, BodyReport] = {}
+    simulated = {}
     for robot in robots:
         name = robot.body.name
         episodes, shaped = evaluation.episodes[name], dict(evaluation.per_episode[name])
         moved = episodes.core_end - np.broadcast_to(episodes.core_start, episodes.core_end.shape)
         shaped["displacement_xy"] = np.hypot(moved[:, 0], moved[:, 1]).reshape(solutions, repeats)
         shaped["speed"] = shaped["displacement_x"] / seconds
-        reports[name] = BodyReport(name, role(name, training), robot.num_hinges, shaped)
-
-    report = Report(controller, simulation, fitness, repeats, noise, seed, evaluation.fitness, reports, perturb=perturb)
-    train, test = report.group("train"), report.group("test")
-    if train and test:
-        # One sample per body: its median over the repeats (the value itself without perturbation).
-        for term in ("fitness", "displacement_x"):
-            report.effect_sizes[term] = compare_groups(
-                [b.median(term) for b in train], [b.median(term) for b in test]
-            )
-        report.generalisation = generalisation_ratio(
-            [b.median("displacement_x") for b in train], [b.median("displacement_x") for b in test]
-        )
-    return report
+        simulated[name] = shaped
+    return simulated
 
 
 def yawed_state(state: np.ndarray, yaw: np.ndarray) -> np.ndarray:

@@ -9,12 +9,15 @@
     repeats = 16                    # optional: episodes per (run, body) in the re-runs (default 16)
     perturb = 1e-4                  # optional: their micro-perturbation's σ (default 1e-4; 0: one
                                     # deterministic episode, with repeats = 1)
-    transfer = "generated:100:9"    # optional: held-out bodies (a body set nobody trained on) the
-                                    # shipped models are measured on in the report's transfer section
+    transfer = "generated:100:9"    # optional: held-out bodies (a body set nobody trained on) every
+                                    # run of the shipped and generalist groups is measured on in the
+                                    # report's transfer section
+    transfer_repeats = 8            # optional: episodes per held-out body (default: repeats)
 
     [[group]]
-    name = "decloco"                # shipped: models/decloco.json from its best seed
-    role = "shipped"                # shipped | baseline | specialist | calibration | previous
+    name = "decloco"                # shipped: models/decloco.json from its best seed; generalist:
+                                    # another pool, compared on the held-out bodies
+    role = "shipped"                # shipped | generalist | baseline | specialist | calibration | previous
     label = "DecLoco, walking formulation"
     runs = ["walk-decloco-s0", "walk-decloco-s1"]
     note = "optional: one sentence for the fitness-study table"
@@ -36,8 +39,9 @@ from decloco.reporting.runs import Run, load_run
 from decloco.simulation.perturbation import DEFAULT_SIGMA
 from decloco.userfiles import read_user_text
 
-ROLES = ("shipped", "baseline", "specialist", "calibration", "previous")
-TOP_KEYS = ("title", "machine", "goal", "paper", "repeats", "perturb", "transfer", "group")
+ROLES = ("shipped", "generalist", "baseline", "specialist", "calibration", "previous")
+TOP_KEYS = ("title", "machine", "goal", "paper", "repeats", "perturb", "transfer", "transfer_repeats", "group")
+TRANSFER_ROLES = ("shipped", "generalist")  # groups whose every run is measured on the held-out bodies
 DEFAULT_REPEATS = 16
 GROUP_KEYS = ("name", "role", "label", "runs", "note")
 PLAIN_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]*")
@@ -65,6 +69,7 @@ class Manifest:
     perturb: float | None = DEFAULT_SIGMA  # their micro-perturbation; None: one deterministic episode
     transfer: tuple[Body, ...] = ()  # held-out bodies of the transfer section; none: no section
     transfer_set: str = ""  # the body set that named them, for the report's text
+    transfer_repeats: int = DEFAULT_REPEATS  # episodes per held-out body
 
 
 def read_manifest(path: str | Path) -> Manifest:
@@ -102,14 +107,24 @@ def read_manifest(path: str | Path) -> Manifest:
         raise UserError(f"{path}: perturb must be a σ from 0 (deterministic) to {MAX_PERTURBATION} rad, got {perturb!r}")
     if perturb == 0 and repeats > 1:
         raise UserError(f"{path}: repeats = {repeats} needs perturb > 0: unperturbed episodes repeat exactly")
+    transfer_repeats = document.get("transfer_repeats", repeats)
+    if isinstance(transfer_repeats, bool) or not isinstance(transfer_repeats, int) or not (
+            1 <= transfer_repeats <= MAX_REPEATS):
+        raise UserError(f"{path}: transfer_repeats must be a whole number from 1 to {MAX_REPEATS}, "
+                        f"got {transfer_repeats!r}")
+    if perturb == 0 and transfer_repeats > 1:
+        raise UserError(f"{path}: transfer_repeats = {transfer_repeats} needs perturb > 0: unperturbed episodes "
+                        "repeat exactly")
+    if "transfer" not in document and any(group.role == "generalist" for group in groups):
+        raise UserError(f"{path}: generalist groups are compared on held-out bodies: add transfer = \"BODY SET\"")
     return Manifest(str(document.get("title", "Reproduction study")), str(document.get("machine", "not recorded")),
                     goal, paper, tuple(groups), repeats=repeats, perturb=float(perturb) or None,
                     transfer=_held_out(document.get("transfer"), groups, path),
-                    transfer_set=str(document.get("transfer", "")))
+                    transfer_set=str(document.get("transfer", "")), transfer_repeats=transfer_repeats)
 
 
 def _held_out(selection, groups: list[GroupEntry], path: Path) -> tuple[Body, ...]:
-    """The transfer section's bodies: a body set no shipped group's runs trained on."""
+    """The transfer section's bodies: a body set no shipped or generalist group's runs trained on."""
     if selection is None:
         return ()
     if not isinstance(selection, str):
@@ -120,7 +135,7 @@ def _held_out(selection, groups: list[GroupEntry], path: Path) -> tuple[Body, ..
         raise UserError(f"{path}: transfer: {error}") from None
     names = {body.name for body in bodies}
     for group in groups:
-        if group.role != "shipped":
+        if group.role not in TRANSFER_ROLES:
             continue
         seen = sorted({name for run in group.runs for name in run.pool} & names)
         if seen:

@@ -15,7 +15,9 @@ import numpy as np
 from decloco.bodies import TEST_BODIES, role
 from decloco.reporting.evaluation import TRANSFER_THRESHOLDS_M
 from decloco.reporting.claims import (
-    GOAL_DISTANCE_M, GOAL_RATIO, SIX, goal_check, number, paper_claims, percent, seed_means, specialist_gaps, train_test,
+    GENERALIST, GENERALIST_RATIO, GENERALIST_SHARE, GENERALIST_SHARE_M, GOAL_DISTANCE_M, GOAL_RATIO, SIX, STRETCH_OF_SPECIALIST,
+    generalist_check, goal_check, number, paper_claims, percent, pool_comparisons, seed_means, specialist_gaps,
+    train_test, transfer_rows,
 )
 
 if TYPE_CHECKING:
@@ -64,9 +66,10 @@ def _goal_section(study: Study) -> list[str]:
             f"; the test/train ratio is {percent(check.ratio)}, {GOAL_RATIO - check.ratio:.2f} short")
         lines += [f"**Not met**: short of {GOAL_DISTANCE_M} m: {', '.join(missing) or 'none'}{ratio_gap}. "
                   "What was tried is in the fitness study below.", ""]
-    shipped = study.role("shipped")
+    shipped = study.role("shipped") + study.role("generalist")
     if len(shipped) > 1:
-        lines += ["Every shipped model against the same goal (dx in m):", "",
+        lines += ["Every shipped model (and every generalist group's selected seed) against the same goal "
+                  "(dx in m):", "",
                   _row("model", *SIX, "test / train", "goal"), "|---|" + "---:|" * (len(SIX) + 2)]
         for other in shipped:
             result = goal_check(other)
@@ -133,34 +136,56 @@ def _train_test_section(study: Study) -> list[str]:
 
 
 def _transfer_section(study: Study) -> list[str]:
-    """Each shipped model on the held-out bodies, beside its training, test and other bodies."""
-    if not study.transfer:
+    """Every run of the shipped and generalist groups on the held-out bodies, pool against pool,
+    and the generalist's goal."""
+    rows = transfer_rows(study)
+    if not rows:
         return []
     low, high = TRANSFER_THRESHOLDS_M
-    held = next(iter(study.transfer.values())).group("other")
+    held = study.transfer_groups[0].runs[0].transfer.group("other")
     lines = ["## Transfer to held-out bodies", "",
-             f"Each shipped model on {len(held)} bodies nobody trained on (`{study.transfer_set}`), and on the "
-             "test bodies (babyb, gecko) and the other standard bodies it did not train on. Per set: the median "
-             "over its bodies of each body's median dx (m), and the share of bodies reaching "
-             f"{low:g} m and {high:g} m. Held-out / training: the held-out median over the training bodies' "
-             "median.", "",
-             _row("model", "training", "held-out", f"≥ {low:g} m", f"≥ {high:g} m", "held-out / training",
-                  "test", "others", f"others ≥ {low:g} m"),
-             "|---|" + "---:|" * 8]
-    for name, report in study.transfer.items():
-        mine = study.group(name).selected.report.transfer()
-        theirs = report.transfer()["other"]
-        training = mine["train"]["median_displacement_x"][0]
-        median = theirs["median_displacement_x"][0]
-        ratio = median / training if training > 0 else math.nan
-        others = mine.get("other")
-        lines.append(_row(
-            name, f"{training:+.2f}", f"{median:+.2f}", percent(theirs[f"share_at_least_{low:g}_m"][0]),
-            percent(theirs[f"share_at_least_{high:g}_m"][0]), percent(ratio),
-            f"{mine['test']['median_displacement_x'][0]:+.2f}" if "test" in mine else "",
-            f"{others['median_displacement_x'][0]:+.2f}" if others else "",
-            percent(others[f"share_at_least_{low:g}_m"][0]) if others else ""))
-    lines.append("")
+             f"Every seed of each group on {len(held)} bodies nobody trained on (`{study.transfer_set}`, the "
+             f"median over {study.transfer_repeats} micro-perturbed episodes per body), and on the test bodies "
+             f"babyb and gecko ({study.repeats} episodes). Held-out: the median over those bodies of each body's "
+             f"median dx (m); ≥ {low:g} m, ≥ {high:g} m: the share of bodies reaching it; training: the same median "
+             "over the bodies the run was measured on in training; held-out / training: their ratio. Each value is "
+             "the mean over the group's seeds, with its 95 % bootstrap interval over seeds.", "",
+             _row("group", "controller", "pool (bodies)", "seeds", "held-out", f"≥ {low:g} m", f"≥ {high:g} m",
+                  "training", "held-out / training", *TEST_BODIES),
+             "|---|---|---|---:|---:|---:|---:|---:|---:|" + "---:|" * len(TEST_BODIES)]
+    for row in rows:
+        lines.append(_row(row.group, row.controller, f"{row.pool} ({row.pool_size})", str(row.seeds),
+                          _cell(row.held_out), _cell(row.share_low, ".0%"), _cell(row.share_high, ".0%"),
+                          _cell(row.training), _cell(row.ratio, ".0%"), *(_cell(row.test[body]) for body in TEST_BODIES)))
+    lines += ["", "One seed: a value without an interval; n/a: a ratio over a training median at or below 0.", ""]
+    comparisons = pool_comparisons(study)
+    if comparisons:
+        lines += ["Which pool transfers best: each generalist group's held-out median dx against the shipped group "
+                  "of the same controller and its pool (difference of seed means, 95 % bootstrap interval; better "
+                  "when the interval lies above 0, not better when it lies below).", ""]
+        lines += [f"- {c.controller}: {c.group} − {c.baseline} {c.difference.text('+.3f', ' m')}: **{c.verdict}**."
+                  for c in comparisons]
+        lines.append("")
+    check = generalist_check(study)
+    if check is not None:
+        lines += _generalist_lines(check)
+    return lines
+
+
+def _generalist_lines(check) -> list[str]:
+    test = ", ".join(f"{body} {value:+.2f} m" for body, value in check.test.items())
+    lines = [f"The generalist, `models/{GENERALIST}.json`: the group that transfers best, {check.group}, and its "
+             f"seed with the highest training fitness, `{check.run}`. Its goal: at least {GOAL_DISTANCE_M} m on "
+             f"babyb and on gecko, at least {GENERALIST_SHARE_M:g} m on {GENERALIST_SHARE:.0%} of the held-out "
+             f"bodies, and a held-out median at least {GENERALIST_RATIO:.0%} of its training median.", "",
+             f"- {test}; {percent(check.share)} of the held-out bodies reach {GENERALIST_SHARE_M:g} m; held-out "
+             f"median {check.held_out:+.3f} m, {percent(check.ratio)} of its training median {check.training:+.3f} m: "
+             f"**{'met' if check.met else 'not met'}**."]
+    if check.specialist is not None:
+        lines.append(f"- Stretch, within {STRETCH_OF_SPECIALIST:.0%} of the gecko specialist on gecko "
+                     f"({check.specialist:+.3f} m): **{'met' if check.stretch else 'not met'}**.")
+    lines += ["- The group was chosen by its held-out median, so that median is slightly optimistic for it; "
+              "its seed was chosen on training bodies alone.", ""]
     return lines
 
 
@@ -252,7 +277,7 @@ def _compute_section(study: Study) -> list[str]:
             if result.run.path.resolve() in seen:
                 continue
             seen.add(result.run.path.resolve())
-            episodes, checks = _episodes(result)
+            episodes, checks = result.compute()
             steps = (episodes + checks) * result.run.best.simulation.steps
             wall = float(np.nansum(result.run.generations.get("wall_seconds", np.zeros(1))))
             totals += (episodes, checks, steps, wall)
@@ -260,18 +285,6 @@ def _compute_section(study: Study) -> list[str]:
                          f"{checks:,} | {steps:,} | {_hours(wall)} |")
     lines += [f"| **total** | | {int(totals[0]):,} | {int(totals[1]):,} | {int(totals[2]):,} | {_hours(totals[3])} |", ""]
     return lines
-
-
-def _episodes(result) -> tuple[int, int]:
-    """A run's training episodes and its check episodes (centre measures and the final selection)."""
-    best, generations = result.run.best, result.run.generations
-    run = best.metadata.get("config", {}).get("run", {})
-    per_generation = int(run.get("bodies_per_generation", 0) or 0) or len(result.run.pool)
-    episodes = int(run.get("popsize", 0)) * len(generations["generation"]) * per_generation * best.fitness.repeats
-    centre = generations.get("center_fitness")
-    measures = int(np.isfinite(centre).sum()) if centre is not None else 0
-    measures += len(best.metadata.get("candidates", []))
-    return episodes, measures * len(result.training) * int(run.get("select_repeats", 16))
 
 
 def _discussion(study: Study) -> list[str]:
@@ -292,6 +305,13 @@ def _discussion(study: Study) -> list[str]:
                      f"the generalist {gap.generalist} (difference of seed means, 95 % bootstrap interval).")
     lines.append("")
     return lines
+
+
+def _cell(interval, form: str = "+.2f") -> str:
+    """A table cell: the value and its interval, the value alone for one seed, n/a if undefined."""
+    if not math.isfinite(interval.value):
+        return "n/a"
+    return interval.text(form) if interval.defined else f"{interval.value:{form}}"
 
 
 def _row(*cells: str) -> str:
