@@ -89,5 +89,18 @@ def test_learning_curves_show_the_centres_perturbed_fitness_where_the_run_measur
     kinetics = figures.kinetics_figure(generations, "t")
     (line,) = [line for line in kinetics.axes[0].get_lines() if line.get_label() == "centre, perturbed episodes"]
     assert np.array_equal(line.get_xdata(), generations["generation"][1::2]) and set(line.get_ydata()) == {0.25}
-    ablation = labels(figures.ablation_figure([("r", "decloco", generations)]))
-    assert "r: centre, perturbed" in ablation and "r: best so far" not in ablation
+    figure = figures.ablation_figure([("r", "decloco", generations)])
+    assert "_r: centre, perturbed" in labels(figure) and "_r: best so far" not in labels(figure)
+    legend = [text.get_text() for text in figure.axes[0].get_legend().get_texts()]
+    assert legend == ["r", "(solid) median", "(dotted) centre, perturbed"]  # each run once, each style once
+
+
+def test_the_ablation_legend_of_many_runs_stands_beside_the_axes(plotted):
+    from decloco.reporting import figures
+    from decloco.reporting.runs import load_run
+
+    generations = load_run(plotted.parent / "a").generations
+    figure = figures.ablation_figure([(f"run {index}", "decloco", generations) for index in range(6)])
+    figure.canvas.draw()
+    legend, axes = figure.axes[0].get_legend().get_window_extent(), figure.axes[0].get_window_extent()
+    assert legend.x0 >= axes.x1 and len(figure.axes[0].get_legend().get_texts()) == 6 + 2

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from decloco.controllers import CONTROLLERS
@@ -44,10 +45,15 @@ def kinetics_figure(generations: dict[str, np.ndarray], title: str) -> Figure:
 
 
 def ablation_figure(curves: Sequence[tuple[str, str, dict[str, np.ndarray]]]) -> Figure:
-    """Fig. 8: several runs on one symlog axis. curves: (label, controller name, generations)."""
-    figure, axes = _figure()
+    """Fig. 8: several runs on one symlog axis. curves: (label, controller name, generations).
+
+    The legend names each run once (its median's colour) and the line styles once; with many
+    runs it stands beside the axes, not over the curves."""
+    many = len(curves) > 4
+    figure, axes = _figure(width=9.6 if many else 6.4)
     palette = iter(["#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#ff7f0e"] * 8)
     used: set[str] = set()
+    styles: dict[str, Line2D] = {}
     for label, controller, generations in curves:
         # Each controller keeps its registry colour; a second run of one gets a new colour.
         colour = CONTROLLERS[controller].colour if controller in CONTROLLERS and controller not in used else None
@@ -55,18 +61,27 @@ def ablation_figure(curves: Sequence[tuple[str, str, dict[str, np.ndarray]]]) ->
         used.add(controller)
         x = generations["generation"]
         axes.fill_between(x, running_worst(generations), running_best(generations), color=colour, alpha=0.12)
-        axes.plot(x, generations["median"], color=colour, linewidth=1.8, label=f"{label}: median")
+        axes.plot(x, generations["median"], color=colour, linewidth=1.8, label=label)
         measured, centre = _centre(generations)
         if measured.any():  # the distribution's own progress, in place of the luckiest sample
             axes.plot(x[measured], centre[measured], color=colour, linewidth=1.0, linestyle=":", marker="o",
-                      markersize=2.5, label=f"{label}: centre, perturbed")
+                      markersize=2.5, label=f"_{label}: centre, perturbed")
+            styles["centre, perturbed"] = Line2D([], [], color="grey", linewidth=1.0, linestyle=":", marker="o",
+                                                 markersize=2.5)
         else:
             axes.plot(x, running_best(generations), color=colour, linewidth=0.8, linestyle="--",
-                      label=f"{label}: best so far")
+                      label=f"_{label}: best so far")
+            styles["best so far"] = Line2D([], [], color="grey", linewidth=0.8, linestyle="--")
     axes.set_yscale("symlog", linthresh=SYMLOG_THRESHOLD)
     axes.set(xlabel="generation", ylabel="fitness (symlog)",
              title="Fitness kinetics by controller (band: worst to best seen so far)")
-    axes.legend(loc="best", fontsize="small")
+    handles, labels = axes.get_legend_handles_labels()
+    handles += [Line2D([], [], color="grey", linewidth=1.8), *styles.values()]
+    labels += ["(solid) median", *(f"({'dotted' if 'centre' in name else 'dashed'}) {name}" for name in styles)]
+    if many:
+        axes.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="x-small")
+    else:
+        axes.legend(handles, labels, loc="best", fontsize="small")
     return figure
 
 
