@@ -104,3 +104,20 @@ def test_the_ablation_legend_of_many_runs_stands_beside_the_axes(plotted):
     figure.canvas.draw()
     legend, axes = figure.axes[0].get_legend().get_window_extent(), figure.axes[0].get_window_extent()
     assert legend.x0 >= axes.x1 and len(figure.axes[0].get_legend().get_texts()) == 6 + 2
+
+
+def test_the_transfer_figure_gives_each_model_its_own_colour_and_its_share_curve():
+    from decloco.reporting import figures
+
+    models = {"decloco": ("decloco", [0.0, 0.2, 0.4, 0.1]), "decloco-pool": ("decloco", [0.3, 0.2, 0.5, -0.1]),
+              "mlp4": ("mlp4", [0.0, 0.0, 0.05, 0.1])}
+    figure = figures.transfer_histogram(models, "generated:4:9")
+    counts, shares = figure.axes
+    lines = shares.get_lines()[:3]
+    assert [line.get_label() for line in lines] == ["decloco: median +0.15 m", "decloco-pool: median +0.25 m",
+                                                    "mlp4: median +0.03 m"]
+    assert len({line.get_color() for line in lines}) == 3
+    # Each body's dx with the share of bodies reaching at least it, held back to the previous dx.
+    assert list(zip(lines[1].get_xdata(), lines[1].get_ydata())) == [(-0.1, 1.0), (0.2, 0.75), (0.3, 0.5), (0.5, 0.25)]
+    assert lines[1].get_drawstyle() == "steps-pre"
+    assert len(counts.patches) == 3 and "4 per model" in counts.get_title()

@@ -154,20 +154,35 @@ def displacement_figure(report: Report, title: str) -> Figure:
 
 
 def transfer_histogram(models: dict[str, tuple[str, Sequence[float]]], body_set: str) -> Figure:
-    """Each model's median dx on every held-out body, one outlined histogram per model on shared
-    bins, with the transfer thresholds marked. models: name -> (controller name, per-body dx)."""
-    figure, axes = _figure()
+    """Each model's median dx on every held-out body: an outlined histogram per model on shared
+    bins (left) and the share of bodies reaching at least each dx (right), the transfer
+    thresholds marked. models: name -> (controller name, per-body dx). A lone model of its
+    controller keeps the registry colour; several of one controller get distinct colours."""
+    figure = Figure(figsize=(11.0, 4.4), layout="constrained")
+    FigureCanvasAgg(figure)
+    counts, shares = figure.subplots(1, 2)
     values = np.concatenate([np.asarray(dx, dtype=float) for _, dx in models.values()])
     bins = np.linspace(min(values.min(), -0.1), max(values.max(), 0.3), 25)
+    controllers = [controller for controller, _ in models.values()]
+    palette = iter(["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+                    "#bcbd22", "#17becf"] * 4)
     for name, (controller, dx) in models.items():
-        colour = CONTROLLERS[controller].colour if controller in CONTROLLERS else None
-        axes.hist(dx, bins=bins, histtype="step", linewidth=1.8, color=colour,
-                  label=f"{name}: median {np.median(dx):+.2f} m")
-    for threshold in TRANSFER_THRESHOLDS_M:
-        axes.axvline(threshold, color="#7f7f7f", linestyle=":", linewidth=1)
-    axes.set(xlabel="median forward displacement dx in 6 s (m), per body", ylabel="bodies",
-             title=f"Held-out bodies ({body_set}, {len(values) // max(len(models), 1)} per model)")
-    axes.legend(loc="best", fontsize="small")
+        lone = controllers.count(controller) == 1 and controller in CONTROLLERS
+        colour = CONTROLLERS[controller].colour if lone else next(palette)
+        dx = np.sort(np.asarray(dx, dtype=float))
+        counts.hist(dx, bins=bins, histtype="step", linewidth=1.6, color=colour)
+        shares.step(dx, 1.0 - np.arange(len(dx)) / len(dx), where="pre", linewidth=1.6, color=colour,
+                    label=f"{name}: median {np.median(dx):+.2f} m")
+    for axes in (counts, shares):
+        axes.grid(True, alpha=0.3)
+        for threshold in TRANSFER_THRESHOLDS_M:
+            axes.axvline(threshold, color="#7f7f7f", linestyle=":", linewidth=1)
+    per_model = len(values) // max(len(models), 1)
+    counts.set(xlabel="median forward displacement dx in 6 s (m), per body", ylabel="bodies",
+               title=f"Held-out bodies ({body_set}, {per_model} per model)")
+    shares.set(xlabel="dx (m)", ylabel="share of held-out bodies reaching at least dx", ylim=(0, 1.02),
+               title="Share of bodies that walk at least this far")
+    shares.legend(loc="upper right", fontsize="x-small")
     return figure
 
 
