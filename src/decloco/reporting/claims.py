@@ -269,10 +269,8 @@ class GeneralistCheck:
 def _held_out_numbers(result) -> dict[str, float]:
     summary = result.transfer.transfer()["other"]
     low, high = TRANSFER_THRESHOLDS_M
-    held_out = summary["median_displacement_x"][0]
-    training = result.training_median
-    return {"held_out": held_out, "share_low": summary[f"share_at_least_{low:g}_m"][0],
-            "share_high": summary[f"share_at_least_{high:g}_m"][0], "training": training}
+    return {"held_out": result.held_out_median, "share_low": summary[f"share_at_least_{low:g}_m"][0],
+            "share_high": summary[f"share_at_least_{high:g}_m"][0], "training": result.training_median}
 
 
 def transfer_rows(study: Study) -> list[TransferRow]:
@@ -310,7 +308,7 @@ def pool_comparisons(study: Study) -> list[PoolComparison]:
 
 
 def _seed_held_out(group: Group) -> list[float]:
-    return [_held_out_numbers(result)["held_out"] for result in group.runs]
+    return [result.held_out_median for result in group.runs]
 
 
 def generalist_check(study: Study) -> GeneralistCheck | None:

@@ -71,6 +71,11 @@ class RunResult:
         return float(self.report.bodies[body].median("fitness")[0])
 
     @property
+    def held_out_median(self) -> float:
+        """The median over the held-out bodies of each body's median dx (needs ``transfer``)."""
+        return float(self.transfer.transfer()["other"]["median_displacement_x"][0])
+
+    @property
     def training_median(self) -> float:
         """The median over its (measured) training bodies of each body's median dx."""
         return float(np.median([self.displacement(body) for body in self.training]))
@@ -151,7 +156,7 @@ class Study:
 
 def held_out_median(group: Group) -> float:
     """The mean over the group's seeds of the median over held-out bodies of each body's median dx."""
-    return float(np.mean([result.transfer.transfer()["other"]["median_displacement_x"][0] for result in group.runs]))
+    return float(np.mean([result.held_out_median for result in group.runs]))
 
 
 def load_study(manifest: str | Path, *, threads: int | None = None, cache: EpisodeCache | None = None) -> Study:
