@@ -124,6 +124,29 @@ def test_results_do_not_depend_on_threads_batch_size_or_order(spider):
     np.testing.assert_array_equal(subset.core_end, alone.core_end[[4, 1]])
 
 
+def test_lanes_split_every_body_and_its_options_the_same_way(spider):
+    """Three lanes over five episodes on two bodies, run in reverse order, with start states,
+    target noise and recorded states: each body's episodes come back whole and in order."""
+    gecko = build_model(standard_body("gecko"))
+    controller = make_controller("decloco")
+    params = random_params(controller, 5, seed=4)
+    rng = np.random.default_rng(0)
+    noise = [rng.normal(0, 0.05, (5, SHORT.num_controls, robot.num_hinges)) for robot in (gecko, spider)]
+    starts = [np.tile(robot.initial_state(), (5, 1)) for robot in (gecko, spider)]
+    for start in starts:
+        start[:, 1] += np.arange(5)  # each episode starts somewhere else along x
+    options = dict(bodies=["gecko", "spider"], target_noise=noise, initial_states=starts, record_states=True)
+    with Engine([spider, gecko], config=SHORT, threads=1) as engine:
+        alone = engine.run(controller, params, **options)
+    with Engine([spider, gecko], config=SHORT, threads=3) as engine:
+        lanes = engine.run(controller, params, **options)
+    assert [episodes.body_name for episodes in lanes] == ["gecko", "spider"]
+    for one, split in zip(alone, lanes):
+        for name in ("targets", "core_start", "core_end", "diverged", "states"):
+            np.testing.assert_array_equal(getattr(split, name), getattr(one, name))
+    np.testing.assert_allclose(lanes[0].core_start[:, 0] - lanes[0].core_start[0, 0], np.arange(5))
+
+
 def test_results_do_not_depend_on_the_process(spider):
     script = (
         "import numpy as np\n"

@@ -1,9 +1,13 @@
 """Batched closed-loop simulation: many episodes at the speed of MuJoCo's C rollout.
 
-For each body, all its episodes advance together one control period at a time: MuJoCo's
-``Rollout`` (persistent thread pool, one MjData per thread) steps every episode 17 physics
-steps, then one vectorised controller call computes every target of every hinge of every
-episode from the live sensor readings. Nothing in the loop is per episode or per hinge.
+A body's episodes are split into one lane per thread. In each lane, all its episodes advance
+together one control period at a time: MuJoCo's ``Rollout`` steps every episode of the lane 17
+physics steps on the lane's thread (the C rollout releases the GIL), then one vectorised
+controller call computes every target of every hinge of every episode of the lane from the live
+sensor readings. Nothing in the loop is per episode or per hinge. Lanes meet only when a run
+ends, not at every control period: one lane's Python work overlaps the others' physics, and no
+thread waits for the slowest episode of each period (a shared pool per period cost 3-4 %,
+benchmarks/RESULTS.md).
 
 The C rollout takes a solver warmstart in but does not hand the final one back. Starting each
 control period cold costs about 7 % (the constraint solver needs more iterations), so the
@@ -19,6 +23,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -32,7 +37,6 @@ from decloco.controllers.networks import STATE_SIZE, Controller
 
 FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 CTRL = mujoco.mjtState.mjSTATE_CTRL.value
-CHUNK_SIZE = 1  # episodes per rollout work item: with a few dozen episodes, the finest split balances threads
 
 
 @dataclass(frozen=True)
@@ -118,7 +122,7 @@ class EpisodeEngine(Protocol):
 class Engine:
     """Runs batches of closed-loop episodes on a fixed set of robot models (MuJoCo's C rollout).
 
-    Use as a context manager (it owns MuJoCo's thread pool)::
+    Use as a context manager (it owns its lanes' threads)::
 
         with Engine(robots, threads=2) as engine:
             results = engine.run(controller, params)   # one BodyEpisodes per robot
@@ -135,9 +139,12 @@ class Engine:
             if robot.model.opt.timestep != config.timestep:
                 raise ValueError(f"{robot.body.name} was compiled with timestep {robot.model.opt.timestep}, "
                                  f"the episodes need {config.timestep}")
-        # nthread=0 runs on the calling thread: no pool to hand work to for a single thread.
-        self._pool = rollout.Rollout(nthread=self.threads if self.threads > 1 else 0)
-        self._datas = [[mujoco.MjData(r.model) for _ in range(self.threads)] for r in self.robots]
+        # One single-threaded rollout (nthread=0: it steps on the calling thread) and one MjData
+        # per body for each lane; a single lane runs on the caller's thread.
+        self._rollouts = [rollout.Rollout(nthread=0) for _ in range(self.threads)]
+        self._datas = [[mujoco.MjData(r.model) for r in self.robots] for _ in range(self.threads)]
+        self._lanes = ThreadPoolExecutor(self.threads, thread_name_prefix="decloco-lane") if self.threads > 1 else None
+        self._closed = False
         self._initial = [_initial_readings(r) for r in self.robots]
 
     def __enter__(self) -> "Engine":
@@ -147,9 +154,13 @@ class Engine:
         self.close()
 
     def close(self) -> None:
-        if self._pool is not None:
-            self._pool.close()
-            self._pool = None
+        if self._closed:
+            return
+        self._closed = True
+        if self._lanes is not None:
+            self._lanes.shutdown()
+        for pool in self._rollouts:
+            pool.close()
 
     def run(self, controller: Controller, params: np.ndarray, *, record_states: bool = False,
             initial_states: Sequence[np.ndarray] | None = None,
@@ -164,7 +175,7 @@ class Engine:
         ValueError for arrays of the wrong shape or a closed engine, before anything runs (the C
         rollout is called without its own checks).
         """
-        if self._pool is None:
+        if self._closed:
             raise ValueError("the engine is closed")
         params = np.atleast_2d(np.asarray(params, dtype=np.float64))
         if params.ndim != 2 or params.shape[1] != controller.num_params:
@@ -183,15 +194,26 @@ class Engine:
                 if np.shape(array) != shape(robot):
                     raise ValueError(f"{label} for {self.robots[robot].body.name} must be {shape(robot)}, "
                                      f"got {np.shape(array)}")
-        prepared = controller.prepare(params, controls)
-        return [
-            self._run_body(
-                index, controller, prepared, episodes, record_states,
-                None if initial_states is None else initial_states[position],
-                None if target_noise is None else target_noise[position],
-            )
-            for position, index in enumerate(indices)
-        ]
+        lanes = [part for part in np.array_split(np.arange(episodes), self.threads) if part.size]
+        prepared = [controller.prepare(params[lane], controls) for lane in lanes]
+
+        def run_lane(lane_number: int) -> list[BodyEpisodes]:
+            """Lane ``lane_number``'s episodes of every body, in the order of ``indices``."""
+            rows = lanes[lane_number]
+            return [
+                self._run_lane(
+                    lane_number, index, controller, prepared[lane_number], rows.size, record_states,
+                    None if initial_states is None else np.asarray(initial_states[position])[rows],
+                    None if target_noise is None else np.asarray(target_noise[position])[rows],
+                )
+                for position, index in enumerate(indices)
+            ]
+
+        if self._lanes is None:
+            by_lane = [run_lane(0)]
+        else:
+            by_lane = list(self._lanes.map(run_lane, range(len(lanes))))
+        return [_joined([lane[position] for lane in by_lane]) for position in range(len(indices))]
 
     def _indices(self, bodies: Sequence[str] | None) -> list[int]:
         """Positions in ``robots`` of the named bodies (all robots for None)."""
@@ -203,9 +225,11 @@ class Engine:
             raise ValueError(f"the engine has no robot {missing[0]!r} (it has {', '.join(names)})")
         return [names.index(name) for name in bodies]
 
-    def _run_body(self, index, controller, prepared, episodes, record_states, start, noise) -> BodyEpisodes:
+    def _run_lane(self, lane_number, index, controller, prepared, episodes, record_states, start,
+                  noise) -> BodyEpisodes:
+        """One lane's ``episodes`` on robot ``index``, on that lane's rollout and MjData."""
         robot = self.robots[index]
-        model, datas = robot.model, self._datas[index]
+        model, datas, pool = robot.model, [self._datas[lane_number][index]], self._rollouts[lane_number]
         rest_state, rest_sensors = self._initial[index]
         config = self.config
         hinges, period, controls = robot.num_hinges, config.control_period, config.num_controls
@@ -250,9 +274,9 @@ class Engine:
             control[:] = action[:, None, :]
             if states is not None:
                 states[:, step] = state
-            self._pool.rollout(
+            pool.rollout(
                 models, datas, state, control, skip_checks=True, nstep=nstep, control_spec=CTRL,
-                initial_warmstart=warmstart, state=state_out, sensordata=sensor_out, chunk_size=CHUNK_SIZE,
+                initial_warmstart=warmstart, state=state_out, sensordata=sensor_out,
             )
             done += nstep
             previous_qvel = state_out[:, -2, qvel] if nstep > 1 else state[:, qvel]
@@ -273,6 +297,17 @@ class Engine:
         core_end = state[:, 1:4].copy()
         core_end[diverged] = core_start[diverged]
         return BodyEpisodes(robot.body.name, targets, core_start, core_end, diverged, states)
+
+
+def _joined(parts: list[BodyEpisodes]) -> BodyEpisodes:
+    """One body's lanes as one BodyEpisodes, episodes in their original order."""
+    if len(parts) == 1:
+        return parts[0]
+    states = None if parts[0].states is None else np.concatenate([p.states for p in parts])
+    return BodyEpisodes(
+        parts[0].body_name, *(np.concatenate([getattr(p, name) for p in parts])
+                              for name in ("targets", "core_start", "core_end", "diverged")), states,
+    )
 
 
 def _initial_readings(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
