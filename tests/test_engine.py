@@ -147,6 +147,32 @@ def test_lanes_split_every_body_and_its_options_the_same_way(spider):
     np.testing.assert_allclose(lanes[0].core_start[:, 0] - lanes[0].core_start[0, 0], np.arange(5))
 
 
+def test_a_failing_lane_fails_the_run_and_leaves_the_engine_usable(spider):
+    controller = make_controller("decloco")
+    params = random_params(controller, 4, seed=5)
+
+    class FailsOnOneLane:
+        """The controller, except that the lane holding params[0] raises at its third control step."""
+        neighbours, num_params = controller.neighbours, controller.num_params
+
+        def prepare(self, rows, controls):
+            return controller.prepare(rows, controls), bool((rows == params[0]).all(axis=1).any())
+
+        def targets(self, prepared, x, step):
+            inner, failing = prepared
+            if failing and step == 2:
+                raise ArithmeticError("lane 0 failed")
+            return controller.targets(inner, x, step)
+
+    with Engine([spider], config=SHORT, threads=2) as engine:
+        with pytest.raises(ArithmeticError, match="lane 0 failed"):
+            engine.run(FailsOnOneLane(), params)
+        (after,) = engine.run(controller, params)
+    with Engine([spider], config=SHORT, threads=1) as engine:
+        (alone,) = engine.run(controller, params)
+    np.testing.assert_array_equal(after.core_end, alone.core_end)
+
+
 def test_results_do_not_depend_on_the_process(spider):
     script = (
         "import numpy as np\n"

@@ -22,8 +22,9 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -140,10 +141,11 @@ class Engine:
                 raise ValueError(f"{robot.body.name} was compiled with timestep {robot.model.opt.timestep}, "
                                  f"the episodes need {config.timestep}")
         # One single-threaded rollout (nthread=0: it steps on the calling thread) and one MjData
-        # per body for each lane; a single lane runs on the caller's thread.
+        # per body for each lane; lane 0 runs on the caller's thread, the others on the executor's.
         self._rollouts = [rollout.Rollout(nthread=0) for _ in range(self.threads)]
         self._datas = [[mujoco.MjData(r.model) for r in self.robots] for _ in range(self.threads)]
-        self._lanes = ThreadPoolExecutor(self.threads, thread_name_prefix="decloco-lane") if self.threads > 1 else None
+        self._lanes = ThreadPoolExecutor(max(self.threads - 1, 1), thread_name_prefix="decloco-lane")
+        self._stop = threading.Event()  # set: every lane stops at its next control period
         self._closed = False
         self._initial = [_initial_readings(r) for r in self.robots]
 
@@ -157,8 +159,7 @@ class Engine:
         if self._closed:
             return
         self._closed = True
-        if self._lanes is not None:
-            self._lanes.shutdown()
+        self._lanes.shutdown()
         for pool in self._rollouts:
             pool.close()
 
@@ -209,10 +210,15 @@ class Engine:
                 for position, index in enumerate(indices)
             ]
 
-        if self._lanes is None:
-            by_lane = [run_lane(0)]
-        else:
-            by_lane = list(self._lanes.map(run_lane, range(len(lanes))))
+        # Lane 0 runs on the calling thread, so Ctrl-C reaches it between two control periods.
+        futures = [self._lanes.submit(run_lane, lane_number) for lane_number in range(1, len(lanes))]
+        try:
+            by_lane = [run_lane(0)] + [future.result() for future in futures]
+        except BaseException:  # a lane failed, or Ctrl-C: stop the others now, not after the run
+            self._stop.set()
+            wait(futures)
+            self._stop.clear()
+            raise
         return [_joined([lane[position] for lane in by_lane]) for position in range(len(indices))]
 
     def _indices(self, bodies: Sequence[str] | None) -> list[int]:
@@ -253,6 +259,8 @@ class Engine:
 
         done = 0
         for step in range(controls):
+            if self._stop.is_set():
+                raise _LaneStopped
             nstep = min(period, config.steps - done)
             if nstep not in buffers:
                 buffers[nstep] = (
@@ -297,6 +305,10 @@ class Engine:
         core_end = state[:, 1:4].copy()
         core_end[diverged] = core_start[diverged]
         return BodyEpisodes(robot.body.name, targets, core_start, core_end, diverged, states)
+
+
+class _LaneStopped(Exception):
+    """A lane left its run because another lane failed or the run was interrupted."""
 
 
 def _joined(parts: list[BodyEpisodes]) -> BodyEpisodes:
