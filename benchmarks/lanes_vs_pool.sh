@@ -3,7 +3,8 @@
 # against the shared pool they replaced (one threaded rollout call per control period), side
 # by side: `decloco bench --json` of each, interleaved ROUNDS times, on the same workload.
 #     benchmarks/lanes_vs_pool.sh POOL_CHECKOUT [ROUNDS [SECONDS]] > results.jsonl
-# POOL_CHECKOUT: a checkout of commit 48f90da (the last with the shared pool), its src/ is used.
+# POOL_CHECKOUT: a folder holding the src/ of commit 48f90da, the last with the shared pool
+# (mkdir POOL_CHECKOUT && git archive 48f90da src | tar -x -C POOL_CHECKOUT).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 POOL=$1; ROUNDS=${2:-3}; SECONDS_PER_EPISODE=${3:-6}

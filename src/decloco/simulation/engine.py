@@ -6,8 +6,7 @@ physics steps on the lane's thread (the C rollout releases the GIL), then one ve
 controller call computes every target of every hinge of every episode of the lane from the live
 sensor readings. Nothing in the loop is per episode or per hinge. Lanes meet only when a run
 ends, not at every control period: one lane's Python work overlaps the others' physics, and no
-thread waits for the slowest episode of each period (a shared pool per period cost 3-4 %,
-benchmarks/RESULTS.md).
+thread waits for the slowest episode of each period (benchmarks/RESULTS.md, section 1).
 
 The C rollout takes a solver warmstart in but does not hand the final one back. Starting each
 control period cold costs about 7 % (the constraint solver needs more iterations), so the
