@@ -135,7 +135,7 @@ def test_lanes_split_every_body_and_its_options_the_same_way(spider):
     starts = [np.tile(robot.initial_state(), (5, 1)) for robot in (gecko, spider)]
     for start in starts:
         start[:, 1] += np.arange(5)  # each episode starts somewhere else along x
-    options = dict(bodies=["gecko", "spider"], target_noise=noise, initial_states=starts, record_states=True)
+    options = {"bodies": ["gecko", "spider"], "target_noise": noise, "initial_states": starts, "record_states": True}
     with Engine([spider, gecko], config=SHORT, threads=1) as engine:
         alone = engine.run(controller, params, **options)
     with Engine([spider, gecko], config=SHORT, threads=3) as engine:

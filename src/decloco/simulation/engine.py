@@ -159,8 +159,8 @@ class Engine:
             return
         self._closed = True
         self._lanes.shutdown()
-        for pool in self._rollouts:
-            pool.close()
+        for lane_rollout in self._rollouts:
+            lane_rollout.close()
 
     def run(self, controller: Controller, params: np.ndarray, *, record_states: bool = False,
             initial_states: Sequence[np.ndarray] | None = None,
@@ -194,7 +194,9 @@ class Engine:
                 if np.shape(array) != shape(robot):
                     raise ValueError(f"{label} for {self.robots[robot].body.name} must be {shape(robot)}, "
                                      f"got {np.shape(array)}")
-        lanes = [part for part in np.array_split(np.arange(episodes), self.threads) if part.size]
+        # Contiguous rows per lane: slices, so params, start states and noise are views, not copies.
+        split = np.array_split(np.arange(episodes), self.threads)
+        lanes = [slice(rows[0], rows[-1] + 1) for rows in split if rows.size]
         prepared = [controller.prepare(params[lane], controls) for lane in lanes]
 
         def run_lane(lane_number: int) -> list[BodyEpisodes]:
@@ -202,7 +204,7 @@ class Engine:
             rows = lanes[lane_number]
             return [
                 self._run_lane(
-                    lane_number, index, controller, prepared[lane_number], rows.size, record_states,
+                    lane_number, index, controller, prepared[lane_number], rows.stop - rows.start, record_states,
                     None if initial_states is None else np.asarray(initial_states[position])[rows],
                     None if target_noise is None else np.asarray(target_noise[position])[rows],
                 )
