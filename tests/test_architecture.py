@@ -17,7 +17,7 @@ LAYERS = (
     ("fitness",),
     ("evolution",),
     ("reporting", "benchmark"),
-    ("cli",),
+    ("cli", "__main__"),
 )
 
 
@@ -61,3 +61,43 @@ def test_the_check_sees_an_upward_import(tmp_path):
     source = tmp_path / "probe.py"
     source.write_text("def f():\n    from decloco.reporting.runs import load_run\n")
     assert [layer_of(name) for name in imports(source)] == [6]
+
+
+def module_graph() -> dict[str, set[str]]:
+    """Every decloco module and the decloco modules it imports (packages as their __init__)."""
+    modules = {}
+    for path in PACKAGE.rglob("*.py"):
+        parts = path.relative_to(PACKAGE).with_suffix("").parts
+        name = ".".join(("decloco",) + (parts[:-1] if parts[-1] == "__init__" else parts))
+        modules[name] = path
+    graph = {}
+    for name, path in modules.items():
+        found = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("decloco"):
+                # ``from decloco.bodies import geometry`` imports the submodule, not the package's __init__
+                submodules = {f"{node.module}.{alias.name}" for alias in node.names} & set(modules)
+                found |= submodules or {node.module}
+            elif isinstance(node, ast.Import):
+                found |= {alias.name for alias in node.names if alias.name.startswith("decloco")}
+        graph[name] = {imported for imported in found if imported in modules and imported != name}
+    return graph
+
+
+def test_no_two_modules_import_each_other_at_any_depth():
+    """No import circles, lazy and TYPE_CHECKING imports included (a circle means two modules
+    that are one: simulation's factory and warp_engine, reporting's study, claims and markdown
+    were, until their shared pieces moved below them)."""
+    graph = module_graph()
+    circles = []
+    for start in graph:
+        stack, seen = [(start, (start,))], set()
+        while stack:
+            module, path = stack.pop()
+            for imported in graph[module]:
+                if imported == start:
+                    circles.append(" -> ".join(path + (start,)))
+                elif imported not in seen and not imported.startswith(start + "."):
+                    seen.add(imported)
+                    stack.append((imported, path + (imported,)))
+    assert sorted(circles) == []

@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from decloco.bodies import body_from_tree, standard_body
+from decloco.bodies import body_from_tree, build_model, hinge_layout, standard_body
 from decloco.bodies.geometry import HINGE_RANGE
-from decloco.controllers import make_controller, read_params, write_params
+from decloco.controllers import Observation, make_controller, read_params, write_params
 from decloco.errors import UserError
 
 
@@ -53,53 +53,72 @@ def test_parameter_counts_follow_spec():
     assert make_controller("mlp4").num_params == 593
 
 
-def test_scn_output_equals_a_hand_computation():
+def observation(episodes: int, hinges: int, seed: int = 0) -> Observation:
+    """Random live readings of ``episodes`` x ``hinges`` (what the engine hands a controller)."""
+    rng = np.random.default_rng(seed)
+    return Observation(rng.uniform(-1, 1, (episodes, hinges, 7)), rng.uniform(-1, 1, (episodes, 7)),
+                       rng.uniform(-1, 1, (episodes, 6)))
+
+
+@pytest.fixture(scope="module")
+def gecko_layout():
+    return hinge_layout(build_model(standard_body("gecko")))
+
+
+def test_scn_output_equals_a_hand_computation(gecko_layout):
     controller = make_controller("decloco")
     rng = np.random.default_rng(1)
     params = rng.uniform(-0.1, 0.1, (2, controller.num_params))
-    x = rng.uniform(-1, 1, (2, 3, controller.input_size))
+    seen = observation(2, 6, seed=3)
     t = 5
-    prepared = controller.prepare(params, num_controls=10)
-    got = controller.targets(prepared, x, t)
+    prepared, state = controller.prepare(params, gecko_layout, num_controls=10)
+    got, after = controller.targets(prepared, state, seen, t)
+    assert state == {} and after == {}  # the SCN carries nothing between steps
+    neighbours = standard_body("gecko").hinge_neighbours(4)
     for e in range(2):
         p = params[e]
         w, b, amp, omega, phase = p[:35], p[35], p[36:52], p[52:68], p[68:84]
         fourier = sum(amp[i] * np.sin(omega[i] * t + phase[i]) for i in range(16))
-        for j in range(3):
-            expected = sum(w[k] * x[e, j, k] for k in range(35)) + b + fourier
+        for j in range(6):
+            x = np.concatenate([seen.hinges[e, j]] + [seen.hinges[e, k] for k in neighbours[j]])
+            expected = sum(w[k] * x[k] for k in range(35)) + b + fourier
             assert got[e, j] == pytest.approx(np.clip(expected, -HINGE_RANGE, HINGE_RANGE), abs=1e-12)
 
 
-def test_scn_targets_are_clipped_to_the_hinge_range():
+def test_scn_targets_are_clipped_to_the_hinge_range(gecko_layout):
     controller = make_controller("scn0")
     params = np.zeros((1, controller.num_params))
     params[0, 7] = 5.0  # the bias alone asks for 5 rad
-    prepared = controller.prepare(params, num_controls=1)
-    assert controller.targets(prepared, np.zeros((1, 2, 7)), 0).tolist() == [[HINGE_RANGE, HINGE_RANGE]]
+    prepared, state = controller.prepare(params, gecko_layout, num_controls=1)
+    got, _ = controller.targets(prepared, state, observation(1, 6), 0)
+    np.testing.assert_array_equal(got, np.full((1, 6), HINGE_RANGE))
 
 
-def test_mlp_output_equals_a_hand_computation():
+def test_mlp_output_equals_a_hand_computation(gecko_layout):
     controller = make_controller("mlp4")
     rng = np.random.default_rng(2)
     params = rng.uniform(-0.5, 0.5, (1, controller.num_params))
-    x = rng.uniform(-1, 1, (1, 2, 35))
-    got = controller.targets(controller.prepare(params, 1), x, 0)
+    seen = observation(1, 6, seed=4)
+    prepared, state = controller.prepare(params, gecko_layout, 1)
+    got, _ = controller.targets(prepared, state, seen, 0)
+    neighbours = standard_body("gecko").hinge_neighbours(4)
     p = params[0]
     W1, b1, w2, b2 = p[:560].reshape(16, 35), p[560:576], p[576:592], p[592]
-    for j in range(2):
-        hidden = [np.tanh(sum(W1[h, k] * x[0, j, k] for k in range(35)) + b1[h]) for h in range(16)]
+    for j in range(6):
+        x = np.concatenate([seen.hinges[0, j]] + [seen.hinges[0, k] for k in neighbours[j]])
+        hidden = [np.tanh(sum(W1[h, k] * x[k] for k in range(35)) + b1[h]) for h in range(16)]
         expected = np.tanh(sum(w2[h] * hidden[h] for h in range(16)) + b2) * HINGE_RANGE
         assert got[0, j] == pytest.approx(expected, abs=1e-12)
 
 
 def test_unknown_controller_and_bad_settings_are_refused():
-    with pytest.raises(UserError, match="unknown controller 'cpg'"):
-        make_controller("cpg")
+    with pytest.raises(UserError, match="unknown controller 'cppn'"):
+        make_controller("cppn")
     with pytest.raises(UserError, match="scn0 uses no neighbours"):
         make_controller("scn0", neighbours=4)
     controller = make_controller("decloco")
     with pytest.raises(UserError, match="takes 84 parameters, got 83"):
-        controller.prepare(np.zeros((1, 83)), 1)
+        controller.split(np.zeros((1, 83)))
 
 
 def test_params_file_round_trips(tmp_path):
@@ -117,7 +136,7 @@ def test_params_file_round_trips(tmp_path):
     "document, message",
     [
         ({"controller": "decloco", "params": [0.0] * 83}, "takes 84 parameters, the file has 83"),
-        ({"controller": "cpg", "params": []}, "unknown controller 'cpg'"),
+        ({"controller": "cppn", "params": []}, "unknown controller 'cppn'"),
         ({"params": [1.0]}, "not a params file"),
         ({"controller": "mlp4", "params": ["a"] * 593}, "must be a list of numbers"),
     ],

@@ -11,9 +11,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from decloco.bodies import build_model, standard_body
+from decloco.bodies import build_model, hinge_layout, standard_body
 from decloco.bodies.mjcf import RobotModel
-from decloco.controllers import SCN, make_controller
+from decloco.controllers import SCN, Observation, controller_names, make_controller
+from decloco.controllers.networks import gathered
 from decloco.fitness import FITNESS_FLOOR, evaluate
 from decloco.simulation import Engine, SimulationConfig
 
@@ -35,10 +36,11 @@ class InputProbe(SCN):
 
     seen: list = dataclasses.field(default_factory=list, compare=False)
 
-    def targets(self, prepared, x, t):
+    def targets(self, prepared, state, observation, t, xp=np):
         if t == 0:
-            self.seen.append(x.copy())
-        return super().targets(prepared, x, t)
+            self.seen.append((gathered(observation.hinges, prepared["inputs"]).copy(), observation.core.copy(),
+                              observation.core_velocity.copy()))
+        return super().targets(prepared, state, observation, t, xp)
 
 
 def test_observation_of_a_hand_posed_model_equals_the_pose_set(spider):
@@ -51,7 +53,10 @@ def test_observation_of_a_hand_posed_model_equals_the_pose_set(spider):
     probe = InputProbe(name="decloco", neighbours=4)
     with Engine([spider], config=SimulationConfig(seconds=0.017), threads=1) as engine:
         engine.run(probe, np.zeros((1, probe.num_params)), initial_states=[state[None]])
-    own = probe.seen[0][0, :, :7]  # each hinge's own state: (hinges x 7)
+    inputs, core, velocity = probe.seen[0]
+    own = inputs[0, :, :7]  # each hinge's own state: (hinges x 7)
+    np.testing.assert_array_equal(core[0], [0, 0, 0, 0, 0, 0, 1])  # at its start, unturned
+    np.testing.assert_array_equal(velocity[0], np.zeros(6))
 
     hip_anchor = np.array([0.079025, 0.0, 0.0])
     np.testing.assert_allclose(own[0, :3], hip_anchor, atol=1e-12)
@@ -63,7 +68,7 @@ def test_observation_of_a_hand_posed_model_equals_the_pose_set(spider):
     np.testing.assert_allclose(own[0, 3:], [s * C, c * S, s * S, c * C], atol=1e-12)
     np.testing.assert_allclose(own[1, 3:], [0.0, 0.0, S, C], atol=1e-12)
     # Neighbour slots hold the neighbours' own states (hinge 1's first neighbour is hinge 0).
-    np.testing.assert_array_equal(probe.seen[0][0, 1, 7:14], own[0])
+    np.testing.assert_array_equal(inputs[0, 1, 7:14], own[0])
 
 
 def plain_loop(robot: RobotModel, controller, params_row, config):
@@ -74,8 +79,7 @@ def plain_loop(robot: RobotModel, controller, params_row, config):
     mujoco.mj_forward(model, data)
     start = data.qpos[:3].copy()
     hinges = robot.num_hinges
-    inputs = np.concatenate([np.arange(hinges)[:, None], robot.body.hinge_neighbours(controller.neighbours)], axis=1)
-    prepared = controller.prepare(params_row[None], config.num_controls)
+    prepared, state = controller.prepare(params_row[None], hinge_layout(robot), config.num_controls)
     targets = []
     done = 0
     for step in range(config.num_controls):
@@ -85,7 +89,11 @@ def plain_loop(robot: RobotModel, controller, params_row, config):
             own[j, :3] = data.sensordata[base : base + 3] - start
             w, x, y, z = data.sensordata[base + 3 : base + 7]
             own[j, 3:] = [x, y, z, w]
-        action = controller.targets(prepared, own[inputs].reshape(1, hinges, -1), step)[0]
+        w, x, y, z = data.qpos[3:7]
+        core = np.concatenate([data.sensordata[0:3] - start, [x, y, z, w]])
+        seen = Observation(own[None], core[None], data.qvel[None, :6].copy())
+        action, state = controller.targets(prepared, state, seen, step)
+        action = action[0]
         targets.append(action)
         data.ctrl[:] = action
         for _ in range(min(config.control_period, config.steps - done)):
@@ -97,7 +105,7 @@ def plain_loop(robot: RobotModel, controller, params_row, config):
     return np.array(targets), data.qpos[:3].copy()
 
 
-@pytest.mark.parametrize("name", ["decloco", "mlp4"])
+@pytest.mark.parametrize("name", controller_names())
 def test_closed_loop_batch_equals_a_plain_mj_step_loop(spider, name):
     controller = make_controller(name)
     params = random_params(controller, 3)
@@ -155,14 +163,14 @@ def test_a_failing_lane_fails_the_run_and_leaves_the_engine_usable(spider):
         """The controller, except that the lane holding params[0] raises at its third control step."""
         neighbours, num_params = controller.neighbours, controller.num_params
 
-        def prepare(self, rows, controls):
-            return controller.prepare(rows, controls), bool((rows == params[0]).all(axis=1).any())
+        def prepare(self, rows, layout, controls):
+            inner, state = controller.prepare(rows, layout, controls)
+            return {**inner, "failing": bool((rows == params[0]).all(axis=1).any())}, state
 
-        def targets(self, prepared, x, step):
-            inner, failing = prepared
-            if failing and step == 2:
+        def targets(self, prepared, state, observation, step, xp=np):
+            if prepared["failing"] and step == 2:
                 raise ArithmeticError("lane 0 failed")
-            return controller.targets(inner, x, step)
+            return controller.targets(prepared, state, observation, step)
 
     with Engine([spider], config=SHORT, threads=2) as engine:
         with pytest.raises(ArithmeticError, match="lane 0 failed"):

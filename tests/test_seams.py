@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from decloco.bodies import build_model, standard_body
-from decloco.controllers import CONTROLLER_NAMES, CONTROLLERS, make_controller, random_params
+from decloco.controllers import CONTROLLERS, controller_names, make_controller, random_params
 from decloco.errors import UserError
 from decloco.fitness import evaluate
 from decloco.simulation import BACKENDS, SimulationConfig, make_engine
@@ -21,7 +21,7 @@ def robots():
 
 
 def test_the_registry_drives_sizes_and_rules():
-    assert CONTROLLER_NAMES == ("decloco", "scn0", "mlp4")
+    assert {"decloco", "scn0", "mlp4"} <= set(controller_names())  # the paper's three, whatever else is added
     for name, kind in CONTROLLERS.items():
         controller = make_controller(name)
         assert isinstance(controller, kind.build)
@@ -36,7 +36,7 @@ def test_the_registry_drives_sizes_and_rules():
 def test_the_cli_offers_exactly_the_registrys_controllers(run_cli):
     code, _, err = run_cli("evaluate", "--random", "1", "--controller", "nosuch")
     assert code != 0
-    assert all(name in err for name in CONTROLLER_NAMES)
+    assert all(name in err for name in controller_names())
 
 
 def test_the_factory_refuses_an_unknown_backend(robots):

@@ -8,8 +8,11 @@ here runs a few worlds for 3 control periods, so the file takes under a minute f
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import sys
+import warnings
+from typing import ClassVar
 
 import numpy as np
 import pytest
@@ -18,13 +21,13 @@ pytest.importorskip("mujoco_warp", reason="the warp extra is not installed (pip 
 import torch  # noqa: E402
 import warp  # noqa: E402
 
-from decloco.bodies import build_model, standard_body  # noqa: E402
-from decloco.controllers import SCN, make_controller  # noqa: E402
+from decloco.bodies import build_model, hinge_layout, standard_body  # noqa: E402
+from decloco.controllers import SCN, Observation, controller_names, make_controller  # noqa: E402
 from decloco.errors import UserError  # noqa: E402
 from decloco.fitness import FITNESS_FLOOR, evaluate  # noqa: E402
 from decloco.simulation import Engine, SimulationConfig, WarpEngine  # noqa: E402
 from decloco.benchmark import workload  # noqa: E402
-from decloco.simulation.warp_engine import _TorchController  # noqa: E402
+from decloco.simulation.warp_engine import HostControllerWarning, _TorchController, placement  # noqa: E402
 
 DEVICE = os.environ.get("DECLOCO_WARP_DEVICE", "cpu")
 PERIODS = SimulationConfig(seconds=0.051)  # 3 control periods of 17 steps
@@ -46,19 +49,25 @@ def random_params(controller, rows, seed=0, scale=0.5):
     return np.random.default_rng(seed).uniform(-scale, scale, (rows, controller.num_params))
 
 
-@pytest.mark.parametrize("name", ["decloco", "scn0", "mlp4"])
-def test_device_controller_equals_the_numpy_controller(name):
+@pytest.mark.parametrize("name", controller_names())
+def test_every_kind_runs_on_the_device_and_gives_the_numpy_targets(name):
+    """Each registered kind on the device (torch, float32) against its numpy targets over ten
+    control steps on the same readings, its state carried by each side on its own."""
     controller = make_controller(name)
+    assert controller.on_device, f"{name} would run on the host"
     params = random_params(controller, 4, scale=1.0)
-    x = np.random.default_rng(1).normal(size=(4, 6, controller.input_size))
-    on_device = _TorchController(controller, params, 10, "cpu")
-    for t in (0, 9):
-        expected = controller.targets(controller.prepare(params, 10), x, t)
-        got = on_device.targets(torch.as_tensor(x, dtype=torch.float32), t).numpy()
-        np.testing.assert_allclose(got, expected, atol=2e-6)
+    layout = hinge_layout(build_model(standard_body("gecko")))
+    on_device = _TorchController(controller, params, layout, 10, torch.device("cpu"))
+    prepared, state = controller.prepare(params, layout, 10)
+    rng = np.random.default_rng(1)
+    for t in range(10):
+        parts = (rng.normal(size=(4, 6, 7)), rng.normal(size=(4, 7)), rng.normal(size=(4, 6)))
+        expected, state = controller.targets(prepared, state, Observation(*parts), t)
+        got = on_device.targets(Observation(*(torch.as_tensor(part, dtype=torch.float32) for part in parts)), t)
+        np.testing.assert_allclose(got.numpy(), expected, atol=2e-5)
 
 
-@pytest.mark.parametrize("name", ["decloco", "mlp4"])
+@pytest.mark.parametrize("name", controller_names())
 def test_in_the_air_the_episode_equals_the_c_engine_to_float32(spider, warp_engine, name):
     """Dropped from 1 m (no contact within the episode) the two physics agree to float32
     rounding: what is left to differ is the observation, controller and timing, and they do not."""
@@ -75,29 +84,54 @@ def test_in_the_air_the_episode_equals_the_c_engine_to_float32(spider, warp_engi
 
 @dataclasses.dataclass(frozen=True)
 class InputProbe(SCN):
-    """DecLoco that records its inputs at control step 0 (it runs on the host: a subclass)."""
+    """DecLoco that records what it is given at control step 0, in numpy only: the host path."""
 
     seen: list = dataclasses.field(default_factory=list, compare=False)
+    on_device: ClassVar[bool] = False
 
-    def targets(self, prepared, x, t):
+    def targets(self, prepared, state, observation, t, xp=np):
         if t == 0:
-            self.seen.append(x.copy())
-        return super().targets(prepared, x, t)
+            self.seen.append(np.concatenate([observation.hinges.reshape(len(observation.core), -1),
+                                             observation.core, observation.core_velocity], axis=1))
+        return super().targets(prepared, state, observation, t, xp)
 
 
-def test_a_controller_subclass_sees_what_it_sees_on_the_c_engine(spider, warp_engine):
-    """A hand-posed start (core moved, a hip turned): the same inputs, to float32, and the
-    subclass's own ``targets`` is the one called."""
+def test_a_host_only_kind_sees_what_it_sees_on_the_c_engine_and_the_engine_says_so(spider, warp_engine):
+    """A hand-posed start (core moved and turned, a hip turned): the same readings, to float32,
+    the subclass's own ``targets`` called on the host, and one warning saying so."""
     state = spider.initial_state()
     state[1:3] = [1.0, 2.0]  # core x, y
+    state[4:8] = [np.cos(0.2), 0.0, 0.0, np.sin(0.2)]  # core turned 0.4 rad about z
     state[1 + 7] = 0.5  # hinge 0 angle
     probe = InputProbe(name="decloco", neighbours=4)
     params = random_params(probe, 1, seed=6)
     with Engine([spider], config=PERIODS, threads=1) as engine:
         (c,) = engine.run(probe, params, initial_states=[state[None]])
-    (w,) = warp_engine.run(probe, params, initial_states=[state[None]])
+    with pytest.warns(HostControllerWarning, match="decloco: no device implementation"):
+        (w,) = warp_engine.run(probe, params, initial_states=[state[None]])
     c_inputs, w_inputs = probe.seen
     np.testing.assert_allclose(w_inputs, c_inputs, atol=1e-6)
+    np.testing.assert_allclose(w.targets[:, 0], c.targets[:, 0], atol=1e-6)
+
+
+@dataclasses.dataclass(frozen=True)
+class Doubled(SCN):
+    """A kind of one's own: an SCN subclass with its own targets, written for numpy and torch."""
+
+    def targets(self, prepared, state, observation, t, xp=np):
+        raw, state = super().targets(prepared, state, observation, t, xp)
+        return xp.clip(2 * raw, -1.0, 1.0), state
+
+
+def test_a_subclass_of_a_device_kind_runs_on_the_device_without_a_word(spider, warp_engine):
+    controller = Doubled(name="doubled", neighbours=4)
+    params = random_params(controller, 2, seed=7)
+    assert placement(controller) == "doubled: targets on the device (torch, float32)"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", HostControllerWarning)
+        (w,) = warp_engine.run(controller, params)
+    with Engine([spider], config=PERIODS, threads=1) as engine:
+        (c,) = engine.run(controller, params)
     np.testing.assert_allclose(w.targets[:, 0], c.targets[:, 0], atol=1e-6)
 
 
@@ -167,7 +201,8 @@ def test_the_bench_sine_gait_runs_and_states_are_recorded_as_the_c_engine_does(s
     gait, params = workload("sine", WORLDS)
     with Engine([spider], config=PERIODS, threads=1) as engine:
         (c,) = engine.run(gait, params, record_states=True)
-    (w,) = warp_engine.run(gait, params, record_states=True)
+    with pytest.warns(HostControllerWarning, match="sine: no device implementation"):
+        (w,) = warp_engine.run(gait, params, record_states=True)
     np.testing.assert_allclose(w.targets, c.targets, atol=1e-7)
     assert w.states.shape == c.states.shape == (WORLDS, PERIODS.num_controls + 1, 1 + spider.model.nq + spider.model.nv)
     np.testing.assert_allclose(w.states[0, :, 0], np.arange(PERIODS.num_controls + 1) * 0.017, atol=1e-6)
@@ -199,3 +234,16 @@ def test_evaluate_runs_on_the_warp_backend_from_the_command_line(run_cli, tmp_pa
 
     episodes = json.loads(out)["bodies"]["spider"]["episodes"]["displacement_x"]
     assert np.array(episodes).shape == (2, 2) and np.all(np.isfinite(episodes))
+
+
+def test_bench_on_warp_says_where_each_kind_computes_its_targets(run_cli):
+    code, stdout, stderr = run_cli("bench", "--backend", "warp", "--warp-device", DEVICE, "--batches", "1",
+                                   "--seconds", "0.051", "--pairs", "3")
+    assert code == 0, stderr
+    text = " ".join(stdout.split())
+    for name in controller_names():
+        assert f"{name}: targets on the device" in text
+    assert "sine: no device implementation (on_device is False), so its targets run on the host" in text
+    code, stdout, _ = run_cli("bench", "--backend", "warp", "--warp-device", DEVICE, "--batches", "1",
+                              "--seconds", "0.051", "--pairs", "3", "--json")
+    assert json.loads(stdout)["controllers"] == {**{name: "device" for name in controller_names()}, "sine": "host"}

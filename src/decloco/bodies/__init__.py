@@ -2,13 +2,14 @@
 
 from decloco.bodies.files import load_body_file, resolve_body
 from decloco.bodies.generator import generate_bodies
+from decloco.bodies.layout import HingeLayout, hinge_layout
 from decloco.bodies.mjcf import RobotModel, build_model, build_spec, export_xml
 from decloco.bodies.sets import body_set
 from decloco.bodies.standard import TEST_BODIES, TRAIN_BODIES, role, standard_body, standard_names
 from decloco.bodies.tree import Body, BodyError, Module, body_from_tree
 
 __all__ = [
-    "Body", "BodyError", "Module", "RobotModel", "TEST_BODIES", "TRAIN_BODIES", "body_from_tree", "body_set",
-    "build_model", "build_spec", "export_xml", "generate_bodies", "load_body_file", "resolve_body", "role",
+    "Body", "BodyError", "HingeLayout", "Module", "RobotModel", "TEST_BODIES", "TRAIN_BODIES", "body_from_tree", "body_set",
+    "build_model", "build_spec", "export_xml", "generate_bodies", "hinge_layout", "load_body_file", "resolve_body", "role",
     "standard_body", "standard_names",
 ]

@@ -98,8 +98,14 @@ def _bench_warp(robot, seconds: float, batches: str, device: str, seed: int, rep
     console = Console(stderr=True)
     rows = batch_sweep([robot], config, worlds, repeats=max(1, min(repeats, 5)), seed=seed,
                        progress=None if as_json else (lambda message: console.print(f"[dim]timing {message}[/dim]")))
+    from decloco.benchmark import workload
+    from decloco.controllers import controller_names, make_controller
+    from decloco.simulation.warp_engine import placement
+
+    kinds = [make_controller(name) for name in controller_names()] + [workload("sine", 1)[0]]
     document = {"backend": "warp", "device": device, "body": robot.body.name, "seconds": seconds,
-                "paper_steps": PAPER_STEPS, "rows": rows}
+                "paper_steps": PAPER_STEPS, "rows": rows,
+                "controllers": {kind.name: "device" if kind.on_device else "host" for kind in kinds}}
     if as_json:
         click.echo(json.dumps(document))
         return
@@ -111,6 +117,9 @@ def _bench_warp(robot, seconds: float, batches: str, device: str, seed: int, rep
                       str(row["diverged"]), f"{row['paper_experiment_hours']:.2f}")
     Console().print(table)
     Console().print(f"paper experiment: {PAPER_STEPS:.3g} RK4 steps (254 solutions x 4 bodies x 400 generations x 6000)")
+    Console().print("where each controller's targets run on warp (timed above: decloco):")
+    for kind in kinds:
+        Console().print(f"  {placement(kind)}")
 
 
 def _table(title: str, rows: list[PairedTiming]) -> Table:

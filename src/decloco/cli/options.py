@@ -20,6 +20,24 @@ def _flag(param: click.Parameter | None) -> str:
     return max(param.opts, key=len) if param is not None and param.opts else "the value"
 
 
+class ControllerChoice(click.Choice):
+    """The registered controller kinds, read from the registry each time they are needed, so a
+    kind registered at run time (``decloco.controllers.register``) is a valid ``--controller``."""
+
+    def __init__(self) -> None:
+        super().__init__(())
+
+    @property
+    def choices(self):
+        from decloco.controllers import controller_names
+
+        return controller_names()
+
+    @choices.setter
+    def choices(self, value) -> None:
+        pass  # click.Choice's constructor sets it; the registry is the one source
+
+
 class IntRange(click.IntRange):
     """click.IntRange whose out-of-range answer is one UserError line: '--repeats must be at least 1, got 0'."""
 
@@ -74,7 +92,8 @@ def with_seconds(simulation: SimulationConfig, seconds: float | None) -> Simulat
 
 def backend_options(function):
     """``--backend mujoco|warp`` and ``--warp-device cuda|cpu``: where the episodes run."""
-    from decloco.simulation.factory import BACKENDS, WARP_DEVICES
+    from decloco.simulation.engine import WARP_DEVICES
+    from decloco.simulation.factory import BACKENDS
 
     function = click.option("--warp-device", type=click.Choice(WARP_DEVICES), default=None,
                             help="With --backend warp: cuda (the first GPU, default) or cpu (Warp's CPU device).")(function)

@@ -16,8 +16,7 @@ import click
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
-from decloco.cli.options import backend_options
-from decloco.controllers import CONTROLLER_NAMES
+from decloco.cli.options import ControllerChoice, backend_options
 from decloco.errors import UserError
 from decloco.evolution import PRESETS, GenerationStats, Observer, RunInfo, load_config
 from decloco.evolution.records import Selection
@@ -39,7 +38,7 @@ def register(cli: click.Group) -> None:
               help="Settings to start from: paper (254 x 400, the paper's), quick, smoke. Default: paper.")
 @click.option("--config", "config_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Your own TOML file: its values override the preset's, key by key within each section.")
-@click.option("--controller", type=click.Choice(CONTROLLER_NAMES), default=None, help="The controller to train.")
+@click.option("--controller", type=ControllerChoice(), default=None, help="The controller to train.")
 @click.option("--bodies", default=None, metavar="A,B,...", help="Training bodies: standard names or body files.")
 @click.option("--generations", type=int, default=None, help="Generations (with --resume: the total to reach).")
 @click.option("--popsize", type=int, default=None, help="Population size (even: symmetric sampling).")

@@ -1,24 +1,55 @@
-"""The per-joint controllers: SCN (DecLoco and SCN-0) and MLP-4, vectorised over episodes × hinges.
+"""The per-joint controllers, vectorised over episodes × hinges: the protocol and every kind.
 
-A controller is a parameter layout plus a pure function of (input, control-step index): one
-parameter vector per episode, shared by every hinge of that episode's body. Inputs are
-``x`` of shape (episodes x hinges x input_size): each hinge's live state followed by its
-neighbours' (README, "Controllers"); outputs are joint targets (episodes x hinges), clipped to
-the hinge range. What the engine needs of any controller is the small protocol of
-``Controller``: ``neighbours``, ``num_params``, ``prepare`` and ``targets``.
+A controller is a parameter layout plus a pure function, state in and state out (Brax's rule):
+one parameter vector per episode, shared by every hinge of that episode's body.
+
+- ``prepare(params, layout, num_controls) -> (prepared, state)``, once per body and batch:
+  ``layout`` is the body's static description of its hinges (``bodies.HingeLayout``: each
+  hinge's rest position and orientation in the core's frame, joint axis, Revolve2 grid
+  position, tree depth, parent, the engine's neighbour rule); ``prepared`` holds whatever
+  does not change during an episode (a dict of arrays), ``state`` the per-episode state at
+  the first control step (a dict of arrays with episodes first; empty for a stateless kind).
+- ``targets(prepared, state, observation, t, xp) -> (targets, state)``, at every control
+  step ``t`` = 0, 1, 2, ...: joint targets (episodes x hinges), clipped to the hinge range,
+  and the state for the next step. ``observation`` is what the engine read of the live
+  simulation (``Observation``). Nothing else carries from one step to the next.
+
+``xp`` is the array module the arrays live in: numpy on the C engine, torch on MuJoCo Warp's
+device. A kind whose ``targets`` uses only operations both share (``@``, indexing, ``xp.sin``,
+``xp.clip``, ...) sets ``on_device = True`` and runs on the device; otherwise the Warp engine
+runs it on the host and says so (simulation/warp_engine.py).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any, ClassVar
 
 import numpy as np
 
 from decloco.bodies.geometry import HINGE_RANGE
+from decloco.bodies.layout import HingeLayout
 from decloco.errors import UserError
 
 STATE_SIZE = 7  # position (3) + quaternion x y z w (4)
 SIZE_KEYS = ("neighbours", "sinusoids", "hidden")
+Arrays = dict[str, Any]  # name -> numpy array (or torch tensor on the device)
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the engine reads of E episodes at a control step (numpy arrays, or torch tensors on Warp).
+
+    hinges: (E x H x 7) each hinge's moved body: position relative to its episode's core start,
+        quaternion [x, y, z, w] (the paper's joint state; the world frame of the start).
+    core: (E x 7) the core: position relative to its start, quaternion [x, y, z, w].
+    core_velocity: (E x 6) the core's free-joint velocity: linear (world frame), angular (core frame).
+    """
+
+    hinges: Any
+    core: Any
+    core_velocity: Any
 
 
 @dataclass(frozen=True)
@@ -33,9 +64,11 @@ class Controller:
     neighbours: int
     sinusoids: int = 16
     hidden: int = 16
+    on_device: ClassVar[bool] = True  # targets written for numpy and torch alike (module docstring)
 
     @property
     def input_size(self) -> int:
+        """Inputs per hinge of the read-out: its own and its neighbours' states."""
         return STATE_SIZE * (self.neighbours + 1)
 
     def sizes(self) -> dict[str, int]:
@@ -60,12 +93,13 @@ class Controller:
             )
         return {name: params[:, part] for name, part in self.parameter_slices().items()}
 
-    def prepare(self, params: np.ndarray, num_controls: int) -> dict[str, np.ndarray]:
-        """Arrays for ``targets``, hoisting whatever does not depend on the input."""
+    def prepare(self, params: np.ndarray, layout: HingeLayout, num_controls: int) -> tuple[Arrays, Arrays]:
+        """(prepared, initial state) for ``params`` (E x num_params) on the body ``layout`` describes."""
         raise NotImplementedError
 
-    def targets(self, prepared: dict[str, np.ndarray], x: np.ndarray, t: int) -> np.ndarray:
-        """Joint targets (episodes x hinges) at control step ``t`` for inputs ``x`` (E x hinges x input_size)."""
+    def targets(self, prepared: Arrays, state: Arrays, observation: Observation, t: int,
+                xp=np) -> tuple[Any, Arrays]:
+        """(joint targets (E x hinges), next state) at control step ``t``."""
         raise NotImplementedError
 
 
@@ -77,6 +111,24 @@ def _consecutive(*parts: tuple[str, int]) -> dict[str, slice]:
     return slices
 
 
+def input_indices(layout: HingeLayout, neighbours: int) -> np.ndarray:
+    """(H x 1 + neighbours): each hinge, then its nearest other hinges (the engine's rule)."""
+    return np.concatenate([np.arange(layout.num_hinges)[:, None], layout.neighbours(neighbours)], axis=1)
+
+
+def gathered(per_hinge, indices):
+    """(E x H x k·F): for each hinge, the F features of the k hinges ``indices`` (H x k) names."""
+    episodes, hinges = per_hinge.shape[:2]
+    return per_hinge[:, indices].reshape(episodes, hinges, -1)
+
+
+def fourier_term(parts: dict[str, np.ndarray], num_controls: int) -> np.ndarray:
+    """(E x num_controls) the SCN's Σ_i A_i sin(ω_i t + φ_i) at every control step t."""
+    t = np.arange(num_controls, dtype=np.float64)
+    return (parts["amplitude"][:, None, :]
+            * np.sin(parts["frequency"][:, None, :] * t[None, :, None] + parts["phase"][:, None, :])).sum(-1)
+
+
 @dataclass(frozen=True)
 class SCN(Controller):
     """The paper's sinusoid-coupled network: a linear read-out of the inputs plus a Fourier term."""
@@ -85,18 +137,17 @@ class SCN(Controller):
         s = self.sinusoids
         return _consecutive(("w", self.input_size), ("b", 1), ("amplitude", s), ("frequency", s), ("phase", s))
 
-    def prepare(self, params: np.ndarray, num_controls: int) -> dict[str, np.ndarray]:
+    def prepare(self, params, layout, num_controls):
         """The Fourier term is the same for every hinge and input-independent, so it is computed
         for all ``num_controls`` control steps at once: (episodes x num_controls)."""
         parts = self.split(params)
-        t = np.arange(num_controls, dtype=np.float64)
-        fourier = (parts["amplitude"][:, None, :]
-                   * np.sin(parts["frequency"][:, None, :] * t[None, :, None] + parts["phase"][:, None, :])).sum(-1)
-        return {"w": parts["w"][:, :, None].copy(), "b": parts["b"], "fourier": fourier}
+        return {"inputs": input_indices(layout, self.neighbours), "w": parts["w"][:, :, None].copy(),
+                "b": parts["b"], "fourier": fourier_term(parts, num_controls)}, {}
 
-    def targets(self, prepared: dict[str, np.ndarray], x: np.ndarray, t: int) -> np.ndarray:
+    def targets(self, prepared, state, observation, t, xp=np):
+        x = gathered(observation.hinges, prepared["inputs"])
         raw = (x @ prepared["w"])[..., 0] + prepared["b"] + prepared["fourier"][:, t : t + 1]
-        return np.clip(raw, -HINGE_RANGE, HINGE_RANGE)
+        return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
 
 
 @dataclass(frozen=True)
@@ -107,16 +158,184 @@ class MLP4(Controller):
         h = self.hidden
         return _consecutive(("W1", h * self.input_size), ("b1", h), ("w2", h), ("b2", 1))
 
-    def prepare(self, params: np.ndarray, num_controls: int) -> dict[str, np.ndarray]:
+    def prepare(self, params, layout, num_controls):
         parts = self.split(params)
         return {
+            "inputs": input_indices(layout, self.neighbours),
             "W1": parts["W1"].reshape(-1, self.hidden, self.input_size).transpose(0, 2, 1).copy(),  # (E, d, h)
             "b1": parts["b1"][:, None, :],
             "w2": parts["w2"][:, :, None],
             "b2": parts["b2"],
-        }
+        }, {}
 
-    def targets(self, prepared: dict[str, np.ndarray], x: np.ndarray, t: int) -> np.ndarray:
-        hidden = np.tanh(x @ prepared["W1"] + prepared["b1"])
-        raw = np.tanh((hidden @ prepared["w2"])[..., 0] + prepared["b2"]) * HINGE_RANGE
-        return np.clip(raw, -HINGE_RANGE, HINGE_RANGE)
+    def targets(self, prepared, state, observation, t, xp=np):
+        x = gathered(observation.hinges, prepared["inputs"])
+        hidden = xp.tanh(x @ prepared["W1"] + prepared["b1"])
+        raw = xp.tanh((hidden @ prepared["w2"])[..., 0] + prepared["b2"]) * HINGE_RANGE
+        return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
+
+
+# --- beyond the paper: controllers that know their body (README, "Controllers") ----------------
+
+POSITION_SCALE = 0.1  # m: rest positions are fed in tenths of a metre (a module is about 0.06-0.1 m)
+
+
+@dataclass(frozen=True)
+class WaveSCN(SCN):
+    """The SCN with a travelling wave: sinusoid i at hinge j is A_i g_ij sin(ω_i t + φ_i + δ_ij),
+    with δ_ij = k_i · p_j and g_ij = 1 + m_i · p_j linear in the hinge's rest position p_j in the
+    core's frame (in units of POSITION_SCALE). k_i is the wave vector of sinusoid i (its phase
+    travels along the body), m_i turns its amplitude across the body (a sign change is a phase
+    of π: left against right, front against back)."""
+
+    def parameter_slices(self) -> dict[str, slice]:
+        s = self.sinusoids
+        return _consecutive(("w", self.input_size), ("b", 1), ("amplitude", s), ("frequency", s), ("phase", s),
+                            ("wave", 3 * s), ("gain", 3 * s))
+
+    def prepare(self, params, layout, num_controls):
+        """The Fourier term now differs per hinge: (episodes x num_controls x hinges)."""
+        parts = self.split(params)
+        s = self.sinusoids
+        place = layout.position / POSITION_SCALE  # (H, 3)
+        shift = parts["wave"].reshape(-1, s, 3) @ place.T  # (E, S, H)
+        gain = 1.0 + parts["gain"].reshape(-1, s, 3) @ place.T
+        t = np.arange(num_controls, dtype=np.float64)[None, :, None]
+        amplitude = parts["amplitude"][:, :, None] * gain  # (E, S, H)
+        fourier = np.zeros((len(shift), num_controls, layout.num_hinges))
+        for i in range(s):  # one sinusoid at a time: (E x T x H), never (E x T x S x H)
+            fourier += amplitude[:, i, None, :] * np.sin(parts["frequency"][:, i, None, None] * t
+                                                         + parts["phase"][:, i, None, None] + shift[:, i, None, :])
+        return {"inputs": input_indices(layout, self.neighbours), "w": parts["w"][:, :, None].copy(),
+                "b": parts["b"], "fourier": fourier}, {}
+
+    def targets(self, prepared, state, observation, t, xp=np):
+        x = gathered(observation.hinges, prepared["inputs"])
+        raw = (x @ prepared["w"])[..., 0] + prepared["b"] + prepared["fourier"][:, t]
+        return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
+
+
+GLOBAL_SIZE = 8  # the core's velocity in its heading frame (3), angular velocity (3), cos and sin of its heading
+
+
+def heading(core, xp=np):
+    """(cos ψ, sin ψ), each (E,): the core's heading ψ, the yaw of its x axis in the world plane."""
+    qx, qy, qz, qw = core[:, 3], core[:, 4], core[:, 5], core[:, 6]
+    yaw = xp.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    return xp.cos(yaw), xp.sin(yaw), yaw
+
+
+def in_heading_frame(observation: Observation, xp=np):
+    """((E x H x 7) every hinge's pose in the core's heading frame (origin at the core, x along
+    its heading, z up), (E x 8) the global features of ``GLOBAL_SIZE``)."""
+    core, hinges = observation.core, observation.hinges
+    cos, sin, yaw = heading(core, xp)
+    c, s = cos[:, None], sin[:, None]
+    relative = hinges[..., 0:3] - core[:, None, 0:3]
+    px = c * relative[..., 0] + s * relative[..., 1]
+    py = -s * relative[..., 0] + c * relative[..., 1]
+    # q_heading⁻¹ ⊗ q: q_heading⁻¹ = (0, 0, -sin(ψ/2), cos(ψ/2)) in [x, y, z, w]
+    hz, hw = -xp.sin(yaw / 2.0)[:, None], xp.cos(yaw / 2.0)[:, None]
+    bx, by, bz, bw = hinges[..., 3], hinges[..., 4], hinges[..., 5], hinges[..., 6]
+    local = xp.stack([px, py, relative[..., 2], hw * bx - hz * by, hw * by + hz * bx, hw * bz + hz * bw,
+                      hw * bw - hz * bz], -1)
+    velocity = observation.core_velocity
+    vx = cos * velocity[:, 0] + sin * velocity[:, 1]
+    vy = -sin * velocity[:, 0] + cos * velocity[:, 1]
+    broadcast = xp.stack([vx, vy, velocity[:, 2], velocity[:, 3], velocity[:, 4], velocity[:, 5], cos, sin], -1)
+    return local, broadcast
+
+
+@dataclass(frozen=True)
+class GlobalSCN(SCN):
+    """The paper's future work, global information: the SCN read-out of every hinge's live pose
+    (its own and its neighbours') in the core's heading frame instead of the world frame of the
+    start, plus a read-out of the core's velocity (heading frame), angular velocity and heading
+    (cos, sin) broadcast to every hinge: target_j = clip(w·x_j + u·g + b + Fourier, ±range)."""
+
+    def parameter_slices(self) -> dict[str, slice]:
+        s = self.sinusoids
+        return _consecutive(("w", self.input_size), ("u", GLOBAL_SIZE), ("b", 1), ("amplitude", s),
+                            ("frequency", s), ("phase", s))
+
+    def prepare(self, params, layout, num_controls):
+        prepared, state = super().prepare(params, layout, num_controls)
+        return {**prepared, "u": self.split(params)["u"][:, :, None].copy()}, state
+
+    def targets(self, prepared, state, observation, t, xp=np):
+        local, broadcast = in_heading_frame(observation, xp)
+        x = gathered(local, prepared["inputs"])
+        raw = ((x @ prepared["w"])[..., 0] + (broadcast[:, None, :] @ prepared["u"])[..., 0]
+               + prepared["b"] + prepared["fourier"][:, t : t + 1])
+        return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
+
+
+CPG_DT = 1.0 / 60.0  # s: Revolve2 integrates its CPGs with its nominal control step, 1/60 s
+CPG_QUERY_SIZE = 7  # (1, x1, y1, z1, x2, y2, z2): the CPPN query of Revolve2's CPG brain
+
+
+def cpg_connections(layout: HingeLayout) -> np.ndarray:
+    """(P x 2) the hinge pairs (lower index first) that Revolve2's neighbour CPG brain couples.
+
+    Revolve2 1.2.4 connects each hinge to the hinges among ``Module.neighbours(within_range=2)``.
+    That walk looks up the *starting* module's children at every step (``self._children`` where
+    the open node's are meant), so from a hinge it reaches its child, its parent and its
+    grandparent, never a sibling or a grandchild directly: a pair is coupled when one hinge is
+    the other's ancestor at most two modules up. We follow the code, not its docstring.
+    """
+    pairs = set()
+    for hinge in range(layout.num_hinges):
+        above = layout.parent[hinge]
+        while above >= 0 and layout.depth[hinge] - layout.depth[above] <= 2:
+            pairs.add((int(above), hinge))
+            above = layout.parent[above]
+    return np.array(sorted(pairs), dtype=np.int64).reshape(-1, 2)
+
+
+@dataclass(frozen=True)
+class CPG(Controller):
+    """Revolve2's CPG network (``BrainCpgNetworkNeighbor`` with the CPPN weights of its
+    standards): two neurons per hinge, state X = [x_1..x_H, y_1..y_H] starting at
+    [+√2/2, ..., -√2/2, ...], X' = WX integrated once per control step by the classic 4-stage
+    formula of ``BrainCpgInstance._rk45`` with dt = 1/60 s and clipped to ±1, target_j = x_j ×
+    hinge range. W[j, H+j] = c_jj, W[H+j, j] = -c_jj for each hinge, W[i, k] = c_ik, W[k, i] =
+    -c_ik for each coupled pair i < k (``cpg_connections``), every weight one shared network of
+    the two hinges' grid positions: c = w2 · tanh(W1 (1, g_i, g_k)) + b2 (Revolve2: a CPPN on
+    the same query). Open loop: it reads nothing of the live body."""
+
+    def parameter_slices(self) -> dict[str, slice]:
+        h = self.hidden
+        return _consecutive(("W1", h * CPG_QUERY_SIZE), ("w2", h), ("b2", 1))
+
+    def weights(self, params: np.ndarray, queries: np.ndarray) -> np.ndarray:
+        """(E x Q) the shared network's weight for each query (Q x 7)."""
+        parts = self.split(params)
+        W1 = parts["W1"].reshape(-1, self.hidden, CPG_QUERY_SIZE)
+        hidden = np.tanh(np.einsum("ehq,nq->enh", W1, queries))
+        return np.einsum("enh,eh->en", hidden, parts["w2"]) + parts["b2"]
+
+    def prepare(self, params, layout, num_controls):
+        hinges, grid = layout.num_hinges, layout.grid.astype(np.float64)
+        pairs = cpg_connections(layout)
+        ones = np.ones((hinges + len(pairs), 1))
+        queries = np.concatenate([ones, np.concatenate([grid, grid[pairs[:, 0]]]),
+                                  np.concatenate([grid, grid[pairs[:, 1]]])], axis=1)
+        weights = self.weights(params, queries)
+        episodes, own = len(weights), np.arange(hinges)
+        matrix = np.zeros((episodes, 2 * hinges, 2 * hinges))
+        matrix[:, own, hinges + own] = weights[:, :hinges]
+        matrix[:, hinges + own, own] = -weights[:, :hinges]
+        matrix[:, pairs[:, 0], pairs[:, 1]] = weights[:, hinges:]
+        matrix[:, pairs[:, 1], pairs[:, 0]] = -weights[:, hinges:]
+        start = np.concatenate([np.full(hinges, 0.5 * math.sqrt(2)), np.full(hinges, -0.5 * math.sqrt(2))])
+        return {"W": matrix}, {"cpg": np.tile(start, (episodes, 1))}
+
+    def targets(self, prepared, state, observation, t, xp=np):
+        W, x, dt = prepared["W"], state["cpg"], CPG_DT
+        a1 = (W @ x[..., None])[..., 0]
+        a2 = (W @ (x + dt / 2 * a1)[..., None])[..., 0]
+        a3 = (W @ (x + dt / 2 * a2)[..., None])[..., 0]
+        a4 = (W @ (x + dt * a3)[..., None])[..., 0]
+        x = xp.clip(x + dt / 6 * (a1 + 2 * (a2 + a3) + a4), -1.0, 1.0)
+        hinges = x.shape[1] // 2
+        return xp.clip(x[:, :hinges] * HINGE_RANGE, -HINGE_RANGE, HINGE_RANGE), {"cpg": x}

@@ -1,15 +1,17 @@
 """The table of controllers: one entry per name drives the CLI choice, config checks and params files.
 
 To add a controller, write its class (a ``Controller`` subclass, see ``networks.py``) and add
-one ``ControllerKind`` here: ``decloco train --controller NAME``, ``[run] controller``, params
-files, figure colours and the study's ablation claims all read this table.
+one ``ControllerKind`` to ``CONTROLLERS`` (or, from your own code, ``register`` it): ``decloco
+train --controller NAME``, ``[run] controller``, params files, figure colours, the study's
+ablation claims and both engines (the Warp engine runs a kind on its device when the class
+says ``on_device``) all read this table and nothing else.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from decloco.controllers.networks import MLP4, SCN, Controller
+from decloco.controllers.networks import CPG, MLP4, SCN, Controller, GlobalSCN, WaveSCN
 from decloco.errors import UserError
 
 
@@ -17,19 +19,20 @@ from decloco.errors import UserError
 class ControllerKind:
     """A named controller: its class, neighbour rule, default sizes, and how reports show it.
 
-    fixed_neighbours: the neighbour count the kind always has (SCN-0: 0), or None when it is a
-    setting with at least ``min_neighbours``. ablates: what the kind leaves out of DecLoco, for
-    the study's claims ("neighbours", "sinusoids") or "" for DecLoco itself.
+    colour: its colour in figures. fixed_neighbours: the neighbour count the kind always has
+    (SCN-0: 0), or None when it is a setting with at least ``min_neighbours``. ablates: what the
+    kind leaves out of DecLoco, for the study's claims ("neighbours", "sinusoids"); adds: what
+    it gives DecLoco beyond the paper (README's controllers table); both "" for DecLoco itself.
     """
 
     name: str
-    label: str
     colour: str
     build: type[Controller]
     fixed_neighbours: int | None = None
     min_neighbours: int = 1
     default_neighbours: int = 4
     ablates: str = ""
+    adds: str = ""
 
     def neighbours(self, requested: int | None) -> int:
         """The neighbour count for a request (None: the default); UserError if the kind forbids it."""
@@ -50,17 +53,35 @@ class ControllerKind:
 CONTROLLERS: dict[str, ControllerKind] = {
     kind.name: kind
     for kind in (
-        ControllerKind("decloco", "DecLoco", "#1f77b4", SCN),
-        ControllerKind("scn0", "SCN-0", "#2ca02c", SCN, fixed_neighbours=0, ablates="neighbours"),
-        ControllerKind("mlp4", "MLP-4", "#d62728", MLP4, ablates="sinusoids"),
+        ControllerKind("decloco", "#1f77b4", SCN),
+        ControllerKind("scn0", "#2ca02c", SCN, fixed_neighbours=0, ablates="neighbours"),
+        ControllerKind("mlp4", "#d62728", MLP4, ablates="sinusoids"),
+        ControllerKind("cpg", "#9467bd", CPG, fixed_neighbours=0, adds="Revolve2's CPG network, weights from grid positions"),
+        ControllerKind("wave", "#ff7f0e", WaveSCN, adds="a travelling wave: phase and amplitude from rest position"),
+        ControllerKind("global", "#8c564b", GlobalSCN, adds="poses in the heading frame, the core's velocity and heading"),
     )
 }
-CONTROLLER_NAMES = tuple(CONTROLLERS)
+
+
+def controller_names() -> tuple[str, ...]:
+    """Every registered kind's name, in registry order (the CLI's choice reads this when it runs)."""
+    return tuple(CONTROLLERS)
+
+
+def register(kind: ControllerKind) -> None:
+    """Add a kind at run time (a plug-in or a test): everything that reads the registry sees it."""
+    if kind.name in CONTROLLERS:
+        raise ValueError(f"a controller kind {kind.name!r} is registered already")
+    CONTROLLERS[kind.name] = kind
+
+
+def unregister(name: str) -> None:
+    CONTROLLERS.pop(name)
 
 
 def controller_kind(name: str) -> ControllerKind:
     if name not in CONTROLLERS:
-        raise UserError(f"unknown controller {name!r} (known: {', '.join(CONTROLLER_NAMES)})")
+        raise UserError(f"unknown controller {name!r} (known: {', '.join(controller_names())})")
     return CONTROLLERS[name]
 
 

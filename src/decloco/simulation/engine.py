@@ -32,9 +32,11 @@ import numpy as np
 from mujoco import rollout
 
 from decloco.bodies.geometry import HINGE_RANGE
+from decloco.bodies.layout import hinge_layout
 from decloco.bodies.mjcf import CORE_SENSOR_SIZE, HINGE_SENSOR_SIZE, TIMESTEP, RobotModel
-from decloco.controllers.networks import STATE_SIZE, Controller
+from decloco.controllers.networks import STATE_SIZE, Controller, Observation
 
+WARP_DEVICES = ("cuda", "cpu")  # MuJoCo Warp's devices: the first GPU, or its CPU device for tests
 FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 CTRL = mujoco.mjtState.mjSTATE_CTRL.value
 
@@ -64,6 +66,11 @@ class SimulationConfig:
     def model_options(self) -> dict:
         """What ``build_model`` needs to compile a body for these episodes."""
         return {"torque_limited": self.torque_limited, "integrator": self.integrator, "timestep": self.timestep}
+
+    @property
+    def physics(self) -> str:
+        """The physics in words, as every reported number names it: "rk4, 1 ms" (", warp" on Warp)."""
+        return f"{self.integrator}, {self.timestep * 1000:g} ms" + (", warp" if self.backend == "warp" else "")
 
     @property
     def num_controls(self) -> int:
@@ -147,6 +154,7 @@ class Engine:
         self._stop = threading.Event()  # set: every lane stops at its next control period
         self._closed = False
         self._initial = [_initial_readings(r) for r in self.robots]
+        self.layouts = [hinge_layout(r) for r in self.robots]  # what a controller may know of each body
 
     def __enter__(self) -> "Engine":
         return self
@@ -197,14 +205,13 @@ class Engine:
         # Contiguous rows per lane: slices, so params, start states and noise are views, not copies.
         split = np.array_split(np.arange(episodes), self.threads)
         lanes = [slice(rows[0], rows[-1] + 1) for rows in split if rows.size]
-        prepared = [controller.prepare(params[lane], controls) for lane in lanes]
 
         def run_lane(lane_number: int) -> list[BodyEpisodes]:
             """Lane ``lane_number``'s episodes of every body, in the order of ``indices``."""
             rows = lanes[lane_number]
             return [
                 self._run_lane(
-                    lane_number, index, controller, prepared[lane_number], rows.stop - rows.start, record_states,
+                    lane_number, index, controller, params[rows], record_states,
                     None if initial_states is None else np.asarray(initial_states[position])[rows],
                     None if target_noise is None else np.asarray(target_noise[position])[rows],
                 )
@@ -232,17 +239,15 @@ class Engine:
             raise ValueError(f"the engine has no robot {missing[0]!r} (it has {', '.join(names)})")
         return [names.index(name) for name in bodies]
 
-    def _run_lane(self, lane_number, index, controller, prepared, episodes, record_states, start,
-                  noise) -> BodyEpisodes:
-        """One lane's ``episodes`` on robot ``index``, on that lane's rollout and MjData."""
+    def _run_lane(self, lane_number, index, controller, params, record_states, start, noise) -> BodyEpisodes:
+        """One lane's episodes (a row of ``params`` each) on robot ``index``, on that lane's rollout and MjData."""
         robot = self.robots[index]
         model, datas, pool = robot.model, [self._datas[lane_number][index]], self._rollouts[lane_number]
         rest_state, rest_sensors = self._initial[index]
         config = self.config
         hinges, period, controls = robot.num_hinges, config.control_period, config.num_controls
-        inputs = np.concatenate(
-            [np.arange(hinges)[:, None], robot.body.hinge_neighbours(controller.neighbours)], axis=1
-        )
+        episodes = len(params)
+        prepared, memory = controller.prepare(params, self.layouts[index], controls)
 
         state = np.tile(rest_state, (episodes, 1)) if start is None else np.array(start, dtype=np.float64)
         sensors = np.tile(rest_sensors, (episodes, 1)) if start is None else _sensors_at(model, state)
@@ -252,8 +257,8 @@ class Engine:
         qvel = slice(1 + model.nq, 1 + model.nq + model.nv)  # state = [time, qpos, qvel, ...]
         dt = model.opt.timestep
         buffers: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        observation = np.empty((episodes, hinges, STATE_SIZE))
-        x = np.empty((episodes, hinges, controller.neighbours + 1, STATE_SIZE))
+        observation = Observation(np.empty((episodes, hinges, STATE_SIZE)), np.empty((episodes, STATE_SIZE)),
+                                  state[:, qvel][:, :6])
         targets = np.empty((episodes, controls, hinges))
         diverged = np.zeros(episodes, dtype=bool)
         states = np.empty((episodes, controls + 1, state.shape[1])) if record_states else None
@@ -270,9 +275,8 @@ class Engine:
                     np.empty((episodes, nstep, model.nsensordata)),
                 )
             control, state_out, sensor_out = buffers[nstep]
-            _observe(sensors, core_start, observation)
-            np.take(observation, inputs, axis=1, out=x)
-            action = controller.targets(prepared, x.reshape(episodes, hinges, -1), step)
+            _observe(sensors, state, core_start, qvel, observation)
+            action, memory = controller.targets(prepared, memory, observation, step)
             if noise is not None:
                 action = np.clip(action + noise[:, step], -HINGE_RANGE, HINGE_RANGE)
             bad = ~np.isfinite(action).all(axis=1)
@@ -340,15 +344,23 @@ def _sensors_at(model: mujoco.MjModel, states: np.ndarray) -> np.ndarray:
     return readings
 
 
-def _observe(sensors: np.ndarray, core_start: np.ndarray, out: np.ndarray) -> None:
-    """Fill ``out`` (episodes x hinges x 7) with each moved body's position relative to its
-    episode's core start (episodes x 3) and its quaternion in the paper's [x, y, z, w] order.
+def _observe(sensors: np.ndarray, state: np.ndarray, core_start: np.ndarray, qvel: slice, out: Observation) -> None:
+    """Fill ``out`` (``Observation``) from the readings and the state (episodes x nstate):
+    each moved body's position relative to its episode's core start (episodes x 3) and its
+    quaternion in the paper's [x, y, z, w] order; the core's the same way, and its velocity.
 
     Sensor readings from a rollout step are computed at the start of that step (as in any
-    ``mj_step`` loop that reads ``sensordata``), so a control step sees the pose of 1 ms before.
+    ``mj_step`` loop that reads ``sensordata``), so a control step sees the pose of 1 ms before;
+    the core's position is read so too (the same instant as the hinges'), its quaternion and
+    velocity, which no sensor reads, from the state at the control step.
     """
-    episodes, hinges = out.shape[:2]
+    hinges_out, core_out = out.hinges, out.core
+    episodes, hinges = hinges_out.shape[:2]
     raw = sensors[:, CORE_SENSOR_SIZE:].reshape(episodes, hinges, HINGE_SENSOR_SIZE)
-    np.subtract(raw[..., 0:3], core_start[:, None, :], out=out[..., 0:3])
-    out[..., 3:6] = raw[..., 4:7]
-    out[..., 6] = raw[..., 3]
+    np.subtract(raw[..., 0:3], core_start[:, None, :], out=hinges_out[..., 0:3])
+    hinges_out[..., 3:6] = raw[..., 4:7]
+    hinges_out[..., 6] = raw[..., 3]
+    np.subtract(sensors[:, 0:3], core_start, out=core_out[:, 0:3])
+    core_out[:, 3:6] = state[:, 5:8]  # state = [time, x, y, z, qw, qx, qy, qz, ...]
+    core_out[:, 6] = state[:, 4]
+    out.core_velocity[:] = state[:, qvel][:, :6]

@@ -12,8 +12,6 @@ from collections.abc import Sequence
 from decloco.bodies.mjcf import RobotModel
 from decloco.errors import UserError
 from decloco.simulation.engine import Engine, EpisodeEngine, SimulationConfig
-
-WARP_DEVICES = ("cuda", "cpu")
 BACKENDS = ("mujoco", "warp")  # mujoco: MuJoCo's C rollout on the CPU (engine.py); warp: MuJoCo Warp (warp_engine.py)
 
 

@@ -13,8 +13,10 @@ Everything in the control loop stays on the device: the observation, the control
 on the same device, sharing Warp's memory without copies) and the divergence check. The host
 reads the targets and the core's end once per episode, for the fitness. The physics steps
 of one control period are replayed from one captured graph (a CUDA graph on a GPU). A
-controller object other than networks.py's ``SCN`` and ``MLP4``, such as the bench's sine gait
-or a test's probe, runs its own numpy ``targets`` on the host instead.
+controller kind runs on the device when its class says ``on_device`` (its ``targets`` is
+written for numpy and torch alike, networks.py); any other, such as the bench's sine gait,
+runs its numpy ``targets`` on the host, and the engine says so once per kind
+(``HostControllerWarning``, ``placement``), never silently.
 
 MuJoCo Warp is an optional install (``pip install 'decloco[warp]'``); this module imports
 without it and says so in one line when the engine is made.
@@ -23,6 +25,7 @@ without it and says so in one line when the engine is made.
 from __future__ import annotations
 
 import contextlib
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
@@ -30,10 +33,10 @@ import torch
 
 from decloco.bodies.geometry import HINGE_RANGE
 from decloco.bodies.mjcf import CORE_SENSOR_SIZE, HINGE_SENSOR_SIZE, RobotModel
-from decloco.controllers.networks import MLP4, SCN, Controller
+from decloco.bodies.layout import hinge_layout
+from decloco.controllers.networks import Controller, Observation
 from decloco.errors import UserError
-from decloco.simulation.engine import BodyEpisodes, SimulationConfig
-from decloco.simulation.factory import WARP_DEVICES
+from decloco.simulation.engine import WARP_DEVICES, BodyEpisodes, SimulationConfig
 
 DEVICES = WARP_DEVICES
 # MuJoCo resets a state whose entries pass this (mjMAXVAL); Warp does not, so we check.
@@ -89,6 +92,7 @@ class WarpEngine:
         self.device = self._wp.get_device("cuda:0" if device == "cuda" else "cpu")
         self._torch_device = self._wp.device_to_torch(self.device)
         self._bodies = [_WarpBody(self, robot) for robot in self.robots]
+        self._told: set[type] = set()  # kinds whose host fallback was announced
 
     def __enter__(self) -> "WarpEngine":
         return self
@@ -123,11 +127,13 @@ class WarpEngine:
         for label, arrays in (("initial_states", initial_states), ("target_noise", target_noise)):
             if arrays is not None and len(arrays) != len(chosen):
                 raise ValueError(f"{label} needs one array per robot run ({len(chosen)}), got {len(arrays)}")
-        policy = _device_controller(controller, params, self.config.num_controls, self._torch_device)
+        if not controller.on_device and type(controller) not in self._told:
+            self._told.add(type(controller))
+            warnings.warn(placement(controller), HostControllerWarning, stacklevel=2)
         with self._wp.ScopedDevice(self.device), self._on_stream():
             return [
                 body.run(
-                    policy, len(params), record_states,
+                    controller, params, record_states,
                     None if initial_states is None else initial_states[index],
                     None if target_noise is None else target_noise[index],
                 )
@@ -141,58 +147,64 @@ class WarpEngine:
         return torch.cuda.stream(self._wp.stream_to_torch(self._wp.get_stream(self.device)))
 
 
-def _scn_targets(p: dict[str, torch.Tensor], x: torch.Tensor, t: int) -> torch.Tensor:
-    return (x @ p["w"])[..., 0] + p["b"] + p["fourier"][:, t : t + 1]
+class HostControllerWarning(UserWarning):
+    """A controller kind without a device implementation runs its targets on the host."""
 
 
-def _mlp_targets(p: dict[str, torch.Tensor], x: torch.Tensor, t: int) -> torch.Tensor:
-    hidden = torch.tanh(x @ p["W1"] + p["b1"])
-    return torch.tanh((hidden @ p["w2"])[..., 0] + p["b2"]) * HINGE_RANGE
+def placement(controller) -> str:
+    """Where the Warp engine computes ``controller``'s targets, in one line."""
+    if controller.on_device:
+        return f"{controller.name}: targets on the device (torch, float32)"
+    return (f"{controller.name}: no device implementation (on_device is False), so its targets run on the host "
+            "with a copy each way per control step")
 
 
-# networks.py's controller classes and their targets in torch, before clipping (float32 on the device).
-DEVICE_TARGETS = {SCN: _scn_targets, MLP4: _mlp_targets}
-
-
-def _device_controller(controller, params: np.ndarray, num_controls: int, device: torch.device):
-    """The registry's controllers run on the device; any other object with a controller's
-    duck type (a subclass that overrides ``targets``, the bench's sine gait) runs its own
-    ``targets`` on the host, at the cost of a copy each way per control step."""
-    if type(controller) in DEVICE_TARGETS:
-        return _TorchController(controller, params, num_controls, device)
-    return _HostController(controller, params, num_controls, device)
+def _policy(controller, params: np.ndarray, layout, num_controls: int, device: torch.device):
+    """The controller's targets on the device (``on_device``) or, for any other, on the host."""
+    if controller.on_device:
+        return _TorchController(controller, params, layout, num_controls, device)
+    return _HostController(controller, params, layout, num_controls, device)
 
 
 class _HostController:
     """A controller's own numpy ``targets``, fed from and returned to the device."""
 
-    def __init__(self, controller, params: np.ndarray, num_controls: int, device: torch.device):
+    def __init__(self, controller, params: np.ndarray, layout, num_controls: int, device: torch.device):
         self.controller, self.device = controller, device
-        self.prepared = controller.prepare(params, num_controls)
+        self.prepared, self.state = controller.prepare(params, layout, num_controls)
 
-    def targets(self, x: torch.Tensor, t: int) -> torch.Tensor:
-        action = self.controller.targets(self.prepared, x.to(torch.float64).cpu().numpy(), t)
+    def targets(self, observation: Observation, t: int) -> torch.Tensor:
+        host = Observation(*(part.to(torch.float64).cpu().numpy() for part in
+                             (observation.hinges, observation.core, observation.core_velocity)))
+        action, self.state = self.controller.targets(self.prepared, self.state, host, t)
         return torch.as_tensor(action, dtype=torch.float32, device=self.device)
 
 
-class _TorchController:
-    """networks.py's controller math in torch on the engine's device (float32).
+def _on(value, device: torch.device) -> torch.Tensor:
+    """A prepared or state array on the device: floats as float32, integers (indices) as int64."""
+    value = np.asarray(value)
+    dtype = torch.int64 if np.issubdtype(value.dtype, np.integer) else torch.float32
+    return torch.as_tensor(value, dtype=dtype, device=device)
 
-    ``Controller.prepare`` (float64, on the host, once per run) splits the parameters and
-    computes the SCNs' input-independent Fourier term for every control step; the
-    per-step, input-dependent part runs here on the device.
+
+class _TorchController:
+    """A kind's own ``targets`` run by torch on the engine's device (float32).
+
+    ``Controller.prepare`` (float64, on the host, once per body and run) hoists what does not
+    change during an episode (the SCNs' Fourier terms, the CPG's weight matrix); the per-step
+    part runs here with ``xp = torch``, its state kept on the device between steps.
     """
 
-    def __init__(self, controller: Controller, params: np.ndarray, num_controls: int, device: torch.device):
+    def __init__(self, controller: Controller, params: np.ndarray, layout, num_controls: int, device: torch.device):
         self.controller = controller
-        prepared = controller.prepare(params, num_controls)
-        self.prepared = {key: torch.as_tensor(value, dtype=torch.float32, device=device)
-                         for key, value in prepared.items()}
+        prepared, state = controller.prepare(params, layout, num_controls)
+        self.prepared = {key: _on(value, device) for key, value in prepared.items()}
+        self.state = {key: _on(value, device) for key, value in state.items()}
 
-    def targets(self, x: torch.Tensor, t: int) -> torch.Tensor:
-        """Joint targets (episodes x hinges) at control step ``t`` for inputs ``x`` (E x hinges x input_size)."""
-        raw = DEVICE_TARGETS[type(self.controller)](self.prepared, x, t)
-        return raw.clamp(-HINGE_RANGE, HINGE_RANGE)
+    def targets(self, observation: Observation, t: int) -> torch.Tensor:
+        """Joint targets (episodes x hinges) at control step ``t``."""
+        action, self.state = self.controller.targets(self.prepared, self.state, observation, t, xp=torch)
+        return action
 
 
 class _WarpBody:
@@ -211,18 +223,11 @@ class _WarpBody:
         self.model.opt.deterministic = int(determinism)
         self.nconmax = CONTACTS_PER_GEOM * model.ngeom
         self.njmax = 4 * self.nconmax + model.njnt  # pyramidal friction: 4 rows per contact, + limits
-        self._inputs: dict[int, torch.Tensor] = {}  # per neighbour count: (hinges x 1 + neighbours)
+        self.layout = hinge_layout(robot)
         self._rest_sensors = None  # readings at rest, for a world reset after diverging
         self._worlds = 0
         self._data = None
         self._graphs: dict[int, object] = {}
-
-    def _inputs_for(self, neighbours: int) -> torch.Tensor:
-        if neighbours not in self._inputs:
-            hinges = self.robot.num_hinges
-            index = np.concatenate([np.arange(hinges)[:, None], self.robot.body.hinge_neighbours(neighbours)], axis=1)
-            self._inputs[neighbours] = torch.as_tensor(index, dtype=torch.long, device=self.engine._torch_device)
-        return self._inputs[neighbours]
 
     def _batch(self, worlds: int):
         """The Warp data for ``worlds`` worlds (made again only when the count changes)."""
@@ -246,12 +251,13 @@ class _WarpBody:
             self._graphs[nstep] = capture.graph
         wp.capture_launch(self._graphs[nstep])
 
-    def run(self, policy: _TorchController | _HostController, episodes: int, record_states: bool,
-            start, noise) -> BodyEpisodes:
+    def run(self, controller: Controller, params: np.ndarray, record_states: bool, start, noise) -> BodyEpisodes:
         wp, mjw = self.engine._wp, self.engine._mjw
         config, robot, model = self.engine.config, self.robot, self.robot.model
         hinges, period, controls = robot.num_hinges, config.control_period, config.num_controls
         device = self.engine._torch_device
+        episodes = len(params)
+        policy = _policy(controller, params, self.layout, controls, device)
         data = self._batch(episodes)
 
         # Every world from rest, or from the given states, with the solver's warmstart at zero.
@@ -268,7 +274,6 @@ class _WarpBody:
         if self._rest_sensors is None:
             self._rest_sensors = self._sensors_at_rest()
         core_start = qpos[:, 0:3].clone()
-        inputs = self._inputs_for(policy.controller.neighbours)
         noise = None if noise is None else torch.as_tensor(noise, dtype=torch.float32, device=device)
 
         targets = torch.empty((episodes, controls, hinges), dtype=torch.float32, device=device)
@@ -280,8 +285,7 @@ class _WarpBody:
         done = 0
         for step in range(controls):
             nstep = min(period, config.steps - done)
-            x = _observe(sensors, core_start, hinges)[:, inputs].reshape(episodes, hinges, -1)
-            action = policy.targets(x, step)
+            action = policy.targets(_observe(sensors, qpos, qvel, core_start, hinges), step)
             if noise is not None:
                 action = (action + noise[:, step]).clamp(-HINGE_RANGE, HINGE_RANGE)
             bad = ~torch.isfinite(action).all(dim=1)
@@ -335,9 +339,12 @@ class _WarpBody:
         return wp.to_torch(rest.sensordata)[0].clone()
 
 
-def _observe(sensors: torch.Tensor, core_start: torch.Tensor, hinges: int) -> torch.Tensor:
-    """(episodes x hinges x 7): each moved body's position relative to its episode's core
-    start and its quaternion in [x, y, z, w] order (engine.py's ``_observe``)."""
+def _observe(sensors: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor, core_start: torch.Tensor,
+             hinges: int) -> Observation:
+    """The ``Observation`` of every world (engine.py's ``_observe``): each moved body's position
+    relative to its episode's core start and its quaternion in [x, y, z, w] order, the core's
+    the same way (position from its sensor, quaternion from qpos) and its free-joint velocity."""
     raw = sensors[:, CORE_SENSOR_SIZE:].reshape(len(sensors), hinges, HINGE_SENSOR_SIZE)
     position = raw[..., 0:3] - core_start[:, None, :]
-    return torch.cat([position, raw[..., 4:7], raw[..., 3:4]], dim=2)
+    core = torch.cat([sensors[:, 0:3] - core_start, qpos[:, 4:7], qpos[:, 3:4]], dim=1)
+    return Observation(torch.cat([position, raw[..., 4:7], raw[..., 3:4]], dim=2), core, qvel[:, 0:6])

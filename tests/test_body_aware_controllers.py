@@ -1,0 +1,286 @@
+"""Controllers that know their body (README, "Controllers"): the hinge layout a controller is
+prepared with, the three kinds beyond the paper against hand computations (Revolve2's CPG
+written down from its source), and the registry as the one place a kind is added."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from decloco.bodies import body_from_tree, build_model, hinge_layout, standard_body
+from decloco.bodies.geometry import HINGE_RANGE
+from decloco.controllers import (CONTROLLERS, SCN, ControllerKind, Observation, controller_names, make_controller,
+                                 read_params, register, unregister)
+from decloco.controllers.networks import CPG_DT, POSITION_SCALE, cpg_connections
+from decloco.simulation import Engine, SimulationConfig
+
+ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit.script` is deprecated:DeprecationWarning")
+
+
+def layout_of(tree: dict, name: str = "body"):
+    return hinge_layout(build_model(body_from_tree(name, tree)))
+
+
+def observation(episodes: int, hinges: int, seed: int = 0) -> Observation:
+    rng = np.random.default_rng(seed)
+    return Observation(rng.uniform(-1, 1, (episodes, hinges, 7)), rng.uniform(-1, 1, (episodes, 7)),
+                       rng.uniform(-1, 1, (episodes, 6)))
+
+
+# --- the layout ----------------------------------------------------------------------------------
+
+
+def test_the_spider_layout_is_its_rest_pose_and_tree():
+    layout = hinge_layout(build_model(standard_body("spider")))
+    # 0/1 front hip/knee, 2/3 right, 4/5 back, 6/7 left; hip - brick - knee on each face.
+    assert layout.depth.tolist() == [1, 3] * 4
+    assert layout.parent.tolist() == [-1, 0, -1, 2, -1, 4, -1, 6]
+    assert layout.grid.tolist() == [[1, 0, 0], [3, 0, 0], [0, -1, 0], [0, -3, 0],
+                                    [-1, 0, 0], [-3, 0, 0], [0, 1, 0], [0, 3, 0]]
+    np.testing.assert_allclose(layout.position[0], [0.079025, 0.0, 0.0], atol=1e-12)  # the front hip's servo
+    np.testing.assert_allclose(layout.position[2], [0.0, -0.079025, 0.0], atol=1e-12)  # the right one
+    np.testing.assert_allclose(np.abs(layout.axis[0]), [0, 0, 1], atol=1e-12)  # hips turn about z (yaw)
+    np.testing.assert_allclose(np.abs(layout.axis[1]), [0, 1, 0], atol=1e-12)  # the front knee about y
+    np.testing.assert_allclose(np.linalg.norm(layout.orientation, axis=1), 1.0)
+    np.testing.assert_array_equal(layout.neighbours(4), standard_body("spider").hinge_neighbours(4))
+
+
+def test_the_layout_is_what_the_engine_sees_at_rest_and_not_the_start_state():
+    robot = build_model(standard_body("gecko"))
+    layout = hinge_layout(robot)
+    seen = []
+
+    @dataclasses.dataclass(frozen=True)
+    class Probe(SCN):
+        def prepare(self, params, layout, num_controls):
+            seen.append(layout)
+            return super().prepare(params, layout, num_controls)
+
+        def targets(self, prepared, state, observation, t, xp=np):
+            if t == 0:
+                seen.append(observation.hinges[0, :, :3] - observation.core[0, None, :3])
+            return super().targets(prepared, state, observation, t, xp)
+
+    start = robot.initial_state()
+    start[1:3] = [3.0, -2.0]  # somewhere else: the layout is the body's, not the episode's
+    with Engine([robot], config=SimulationConfig(seconds=0.017), threads=1) as engine:
+        engine.run(Probe(name="probe", neighbours=4), np.zeros((1, 84)), initial_states=[start[None]])
+    given, relative = seen
+    assert given.name == "gecko"
+    np.testing.assert_allclose(relative, layout.position, atol=1e-9)
+
+
+# --- Revolve2's CPG network --------------------------------------------------------------------
+
+
+def test_cpg_couples_what_revolve2s_neighbour_walk_reaches():
+    """Revolve2 1.2.4's ``Module.neighbours(2)`` (run on mock modules when this was written)
+    reaches a hinge's child, parent and grandparent: ancestors up to two modules, no siblings."""
+    spider = hinge_layout(build_model(standard_body("spider")))
+    assert cpg_connections(spider).tolist() == [[0, 1], [2, 3], [4, 5], [6, 7]]  # hip-knee; hips never
+    chain = layout_of({"type": "core", "children": {"front": {"type": "hinge", "children": {"attachment": {
+        "type": "hinge", "children": {"attachment": {"type": "hinge", "children": {"attachment": {
+            "type": "hinge"}}}}}}}}})
+    assert cpg_connections(chain).tolist() == [[0, 1], [0, 2], [1, 2], [1, 3], [2, 3]]
+    siblings = layout_of({"type": "core", "children": {"front": {"type": "brick", "children": {
+        "left": {"type": "hinge"}, "right": {"type": "hinge"}}}}})
+    assert cpg_connections(siblings).shape == (0, 2)
+
+
+def test_cpg_targets_follow_revolve2s_equations_on_two_hinges():
+    """Two hinges in a row (core - hinge - hinge), written down from BrainCpgInstance and
+    CpgNetworkStructure: state [x1, x2, y1, y2] from [+√2/2, +√2/2, -√2/2, -√2/2];
+    W[0,2] = c11, W[2,0] = -c11, W[1,3] = c22, W[3,1] = -c22, W[0,1] = c12, W[1,0] = -c12;
+    one RK4 step of X' = WX with dt = 1/60 per control step, clipped to ±1; target = x × range."""
+    layout = layout_of({"type": "core", "children": {"front": {"type": "hinge", "children": {
+        "attachment": {"type": "hinge"}}}}})
+    assert layout.grid.tolist() == [[1, 0, 0], [2, 0, 0]]
+    controller = make_controller("cpg")
+    params = np.random.default_rng(3).normal(0, 1.5, (1, controller.num_params))
+    p = params[0]
+    W1, w2, b2 = p[:112].reshape(16, 7), p[112:128], p[128]
+
+    def cppn(g1, g2):
+        return float(w2 @ np.tanh(W1 @ np.array([1.0, *g1, *g2])) + b2)
+
+    c11, c22, c12 = cppn((1, 0, 0), (1, 0, 0)), cppn((2, 0, 0), (2, 0, 0)), cppn((1, 0, 0), (2, 0, 0))
+    W = np.array([[0, c12, c11, 0], [-c12, 0, 0, c22], [-c11, 0, 0, 0], [0, -c22, 0, 0]])
+    X = np.array([1, 1, -1, -1]) * 0.5 * math.sqrt(2)
+    prepared, state = controller.prepare(params, layout, num_controls=5)
+    np.testing.assert_allclose(prepared["W"][0], W, atol=1e-12)
+    np.testing.assert_array_equal(state["cpg"][0], X)
+    seen = observation(1, 2)
+    for t in range(5):
+        dt = 1 / 60
+        A1 = W @ X
+        A2 = W @ (X + dt / 2 * A1)
+        A3 = W @ (X + dt / 2 * A2)
+        A4 = W @ (X + dt * A3)
+        X = np.clip(X + dt / 6 * (A1 + 2 * (A2 + A3) + A4), -1, 1)
+        got, state = controller.targets(prepared, state, seen, t)
+        np.testing.assert_allclose(got[0], X[:2] * HINGE_RANGE, atol=1e-12)
+        np.testing.assert_allclose(state["cpg"][0], X, atol=1e-12)
+    assert CPG_DT == 1 / 60
+
+
+def test_cpg_is_open_loop_and_its_state_is_all_it_carries():
+    layout = hinge_layout(build_model(standard_body("spider")))
+    controller = make_controller("cpg")
+    params = np.random.default_rng(4).normal(0, 2, (3, controller.num_params))
+    prepared, state = controller.prepare(params, layout, 10)
+    a, after_a = controller.targets(prepared, state, observation(3, 8, seed=1), 0)
+    b, after_b = controller.targets(prepared, state, observation(3, 8, seed=2), 0)
+    np.testing.assert_array_equal(a, b)  # readings do not matter
+    np.testing.assert_array_equal(state["cpg"][:, :8], np.full((3, 8), math.sqrt(0.5)))  # not mutated
+    np.testing.assert_array_equal(after_a["cpg"], after_b["cpg"])
+
+
+# --- the travelling wave and global information ---------------------------------------------------
+
+
+def test_wave_targets_equal_a_hand_computation():
+    layout = hinge_layout(build_model(standard_body("gecko")))
+    controller = make_controller("wave")
+    assert controller.num_params == 84 + 96
+    params = np.random.default_rng(5).uniform(-0.5, 0.5, (2, controller.num_params))
+    seen = observation(2, 6, seed=3)
+    t = 7
+    prepared, state = controller.prepare(params, layout, 10)
+    got, _ = controller.targets(prepared, state, seen, t)
+    neighbours = layout.neighbours(4)
+    for e in range(2):
+        p = params[e]
+        w, b, amp, omega, phase = p[:35], p[35], p[36:52], p[52:68], p[68:84]
+        k, m = p[84:132].reshape(16, 3), p[132:180].reshape(16, 3)
+        for j in range(6):
+            place = layout.position[j] / POSITION_SCALE
+            fourier = sum(amp[i] * (1 + m[i] @ place) * np.sin(omega[i] * t + phase[i] + k[i] @ place)
+                          for i in range(16))
+            x = np.concatenate([seen.hinges[e, j]] + [seen.hinges[e, n] for n in neighbours[j]])
+            expected = w @ x + b + fourier
+            assert got[e, j] == pytest.approx(np.clip(expected, -HINGE_RANGE, HINGE_RANGE), abs=1e-12)
+
+
+def test_with_zero_wave_and_gain_the_wave_is_decloco():
+    layout = hinge_layout(build_model(standard_body("spider")))
+    wave, decloco = make_controller("wave"), make_controller("decloco")
+    params = np.random.default_rng(6).uniform(-0.3, 0.3, (2, decloco.num_params))
+    seen = observation(2, 8)
+    prepared, state = wave.prepare(np.concatenate([params, np.zeros((2, 96))], axis=1), layout, 10)
+    reference, _ = decloco.prepare(params, layout, 10)
+    for t in (0, 9):
+        np.testing.assert_allclose(wave.targets(prepared, state, seen, t)[0],
+                                   decloco.targets(reference, {}, seen, t)[0], atol=1e-12)
+
+
+def test_global_inputs_are_poses_in_the_heading_frame_and_the_cores_motion():
+    """A body turned by ψ about z sees its hinges where an unturned one does; the broadcast is
+    its velocity in the heading frame, its angular velocity, cos ψ and sin ψ."""
+    layout = hinge_layout(build_model(standard_body("spider")))
+    controller = make_controller("global")
+    assert controller.num_params == 35 + 8 + 1 + 48
+    params = np.random.default_rng(7).uniform(-0.5, 0.5, (1, controller.num_params))
+    p = params[0]
+    w, u, b, amp, omega, phase = p[:35], p[35:43], p[43], p[44:60], p[60:76], p[76:92]
+    psi, centre, t = 0.7, np.array([0.3, -0.2, 0.05]), 4
+    turn = np.array([[np.cos(psi), -np.sin(psi), 0], [np.sin(psi), np.cos(psi), 0], [0, 0, 1]])
+    hinges = np.zeros((1, 8, 7))
+    hinges[0, :, :3] = centre + layout.position @ turn.T
+    hinges[0, :, 3:] = [0, 0, np.sin(psi / 2), np.cos(psi / 2)]  # each hinge body turned as the core
+    core = np.array([[*centre, 0, 0, np.sin(psi / 2), np.cos(psi / 2)]])
+    velocity = np.array([[0.2 * np.cos(psi), 0.2 * np.sin(psi), 0.01, 0.1, 0.2, 0.3]])
+    prepared, state = controller.prepare(params, layout, 10)
+    got, _ = controller.targets(prepared, state, Observation(hinges, core, velocity), t)
+    broadcast = np.array([0.2, 0.0, 0.01, 0.1, 0.2, 0.3, np.cos(psi), np.sin(psi)])
+    fourier = sum(amp[i] * np.sin(omega[i] * t + phase[i]) for i in range(16))
+    own = np.concatenate([layout.position, np.tile([0, 0, 0, 1.0], (8, 1))], axis=1)  # unturned, at the core
+    for j, row in enumerate(layout.neighbours(4)):
+        x = np.concatenate([own[j]] + [own[n] for n in row])
+        expected = w @ x + u @ broadcast + b + fourier
+        assert got[0, j] == pytest.approx(np.clip(expected, -HINGE_RANGE, HINGE_RANGE), abs=1e-9)
+
+
+# --- the registry is the one place a kind is added --------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class Toy(SCN):
+    """A kind of one's own with body features and state: the SCN plus a bias per hinge depth and
+    a counter of control steps carried in its state."""
+
+    def parameter_slices(self):
+        slices = super().parameter_slices()
+        end = max(part.stop for part in slices.values())
+        return {**slices, "depth": slice(end, end + 1)}
+
+    def prepare(self, params, layout, num_controls):
+        prepared, _ = super().prepare(params, layout, num_controls)
+        extra = self.split(params)["depth"] * layout.depth[None, :] * 0.01  # (E, H)
+        return {**prepared, "extra": extra}, {"steps": np.zeros(len(params))}
+
+    def targets(self, prepared, state, observation, t, xp=np):
+        assert float(state["steps"][0]) == t  # the state came back from the previous step
+        raw, _ = super().targets(prepared, {}, observation, t, xp)
+        return xp.clip(raw + prepared["extra"], -HINGE_RANGE, HINGE_RANGE), {"steps": state["steps"] + 1}
+
+
+@pytest.fixture
+def toy_kind():
+    register(ControllerKind("toy", "#000000", Toy, adds="a bias per tree depth (a test's kind)"))
+    yield CONTROLLERS["toy"]
+    unregister("toy")
+
+
+def test_a_kind_registered_at_run_time_trains_resumes_and_evaluates(tmp_path, run_cli, toy_kind):
+    whole, resumed = tmp_path / "whole", tmp_path / "resumed"
+    assert run_cli("train", "--preset", "smoke", "--controller", "toy", "--out", str(whole))[0] == 0
+    assert run_cli("train", "--preset", "smoke", "--controller", "toy", "--generations", "1",
+                   "--out", str(resumed))[0] == 0
+    code, _, stderr = run_cli("train", "--resume", str(resumed), "--generations", "2")
+    assert code == 0, stderr
+    def rows(run):
+        return [line.split(",")[:-2] for line in (run / "generations.csv").read_text().splitlines()]
+    assert rows(whole) == rows(resumed)
+    controller, params, metadata = read_params(whole / "best.json")
+    assert isinstance(controller, Toy) and params.size == 85 and metadata["config"]["run"]["controller"] == "toy"
+    code, stdout, stderr = run_cli("evaluate", str(whole / "best.json"), "--bodies", "spider", "--repeats", "2",
+                                   "--json")
+    assert code == 0, stderr
+    assert json.loads(stdout)["controller"] == "toy"
+
+
+def test_unknown_kinds_are_refused_with_the_registry_named():
+    code = subprocess.run([sys.executable, "-m", "decloco", "train", "--controller", "nosuch"],
+                          capture_output=True, text=True)
+    assert code.returncode == 2 and "nosuch" in code.stderr
+    assert all(name in code.stderr for name in controller_names())
+
+
+def test_python_dash_m_decloco_is_the_command_line():
+    done = subprocess.run([sys.executable, "-m", "decloco", "--help"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "train" in done.stdout and "evaluate" in done.stdout
+
+
+def test_readme_lists_every_kind_and_nothing_else():
+    """The README's controllers table has one row per registered kind with its parameter count,
+    and each place that lists the names lists exactly the registry's."""
+    readme = (ROOT / "README.md").read_text()
+    table = [line for line in readme.splitlines() if line.startswith("| `") and "parameters" not in line]
+    rows = {line.split("`")[1]: line for line in table if line.split("`")[1] in CONTROLLERS or "|" in line}
+    for name in controller_names():
+        assert name in rows, f"README's controllers table has no row for {name}"
+        assert f"| {make_controller(name).num_params} |" in rows[name]
+    listed = "|".join(controller_names())
+    assert readme.count(listed) >= 1
+    for line in readme.splitlines():
+        if "decloco|scn0" in line:
+            assert listed in line, f"README lists controllers by hand: {line.strip()}"
