@@ -12,7 +12,7 @@ from decloco.reporting.claims import SIX, paper_claims, specialist_gaps
 from decloco.reporting.statistics import (
     Interval, bootstrap_difference, bootstrap_mean, bootstrap_ratio, decide,
 )
-from decloco.reporting.study import Group, Study
+from decloco.reporting.results import Group, Study
 
 
 def test_a_bootstrap_interval_of_a_mean_brackets_it_inside_the_data_and_repeats_exactly():

@@ -81,6 +81,10 @@ def test_compare_groups_reports_the_group_sizes():
 def test_generalisation_ratio_is_test_mean_displacement_over_training_mean():
     assert generalisation_ratio([0.1, 0.3], [0.4]) == pytest.approx(2.0)
     assert math.isnan(generalisation_ratio([0.0], [0.4]))
+    # a training mean near 0 (or below it) would give -25299 %: no ratio, the table says n/a
+    assert math.isnan(generalisation_ratio([0.0003, -0.0001], [-0.04]))
+    assert math.isnan(generalisation_ratio([-0.2], [0.1]))
+    assert generalisation_ratio([0.05], [0.05]) == pytest.approx(1.0)
 
 
 def test_convergence_is_the_first_generation_within_one_percent_of_the_final_best_ever():

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -13,12 +12,11 @@ from decloco.bodies import TEST_BODIES, TRAIN_BODIES
 from decloco.controllers import CONTROLLERS
 from decloco.reporting.evaluation import TRANSFER_THRESHOLDS_M
 from decloco.reporting.statistics import (
-    Interval, bootstrap_difference, bootstrap_mean, bootstrap_ratio, cliffs_delta, cohens_d, decide,
+    RATIO_MIN_TRAINING_M, Interval, bootstrap_difference, bootstrap_mean, bootstrap_ratio, cliffs_delta, cohens_d, decide,
     generalisation_ratio,
 )
 
-if TYPE_CHECKING:
-    from decloco.reporting.study import Group, Study
+from decloco.reporting.results import Group, Study
 
 GOAL_DISTANCE_M = 0.25  # the goal: every one of the six bodies moves this far along x
 GOAL_RATIO = 0.70  # ... and the test bodies' mean is at least this share of the training bodies'
@@ -231,6 +229,9 @@ class TransferRow:
     training: Interval  # median over the measured training bodies of each body's median dx
     ratio: Interval  # held-out median over training median (paired by seed)
     test: dict[str, Interval]  # babyb, gecko: dx
+    held_out_xy: Interval  # median over held-out bodies of each body's median planar distance |xy|
+    share_forward: Interval  # share of held-out bodies moving >= TRANSFER_THRESHOLDS_M[0] in the plane, dx > 0
+    test_xy: dict[str, Interval]  # babyb, gecko: |xy|
 
 
 @dataclass(frozen=True)
@@ -270,7 +271,8 @@ def _held_out_numbers(result) -> dict[str, float]:
     summary = result.transfer.transfer()["other"]
     low, high = TRANSFER_THRESHOLDS_M
     return {"held_out": result.held_out_median, "share_low": summary[f"share_at_least_{low:g}_m"][0],
-            "share_high": summary[f"share_at_least_{high:g}_m"][0], "training": result.training_median}
+            "share_high": summary[f"share_at_least_{high:g}_m"][0], "training": result.training_median,
+            "held_out_xy": summary["median_displacement_xy"][0], "share_forward": summary["share_moving_forward"][0]}
 
 
 def transfer_rows(study: Study) -> list[TransferRow]:
@@ -284,7 +286,9 @@ def transfer_rows(study: Study) -> list[TransferRow]:
             bootstrap_mean(column["held_out"]), bootstrap_mean(column["share_low"]),
             bootstrap_mean(column["share_high"]), bootstrap_mean(column["training"]),
             bootstrap_ratio(column["held_out"], column["training"]),
-            {body: bootstrap_mean(seed_values(group, body)) for body in TEST_BODIES}))
+            {body: bootstrap_mean(seed_values(group, body)) for body in TEST_BODIES},
+            bootstrap_mean(column["held_out_xy"]), bootstrap_mean(column["share_forward"]),
+            {body: bootstrap_mean([result.planar(body) for result in group.runs]) for body in TEST_BODIES}))
     return rows
 
 
@@ -319,7 +323,7 @@ def generalist_check(study: Study) -> GeneralistCheck | None:
     numbers = _held_out_numbers(result)
     share = numbers["share_low"]
     test = {body: result.displacement(body) for body in TEST_BODIES if body in result.report.bodies}
-    ratio = numbers["held_out"] / numbers["training"] if numbers["training"] > 0 else math.nan
+    ratio = numbers["held_out"] / numbers["training"] if numbers["training"] >= RATIO_MIN_TRAINING_M else math.nan
     met = (len(test) == len(TEST_BODIES) and all(value >= GOAL_DISTANCE_M for value in test.values())
            and share >= GENERALIST_SHARE and ratio >= GENERALIST_RATIO)
     specialist = next((other for other in study.role("specialist")

@@ -40,11 +40,16 @@ def cliffs_delta(train, test) -> float:
     return float(signs.sum() / signs.size)
 
 
+RATIO_MIN_TRAINING_M = 0.05  # m: below this training mean, a test/train ratio says nothing (shown as n/a)
+
+
 def generalisation_ratio(train_displacement, test_displacement) -> float:
-    """Mean forward displacement on the test bodies over that on the training bodies (NaN if 0)."""
+    """Mean forward displacement on the test bodies over that on the training bodies; NaN (shown
+    "n/a") when the training mean is below RATIO_MIN_TRAINING_M: a ratio over a run that barely
+    moves on its own bodies is noise blown up (-25299 %), or its sign flipped, not a transfer."""
     a = np.asarray(train_displacement, dtype=np.float64).ravel()
     b = np.asarray(test_displacement, dtype=np.float64).ravel()
-    if a.size == 0 or b.size == 0 or a.mean() == 0.0:
+    if a.size == 0 or b.size == 0 or a.mean() < RATIO_MIN_TRAINING_M:
         return float("nan")
     return float(b.mean() / a.mean())
 
@@ -127,10 +132,11 @@ def bootstrap_difference(a, b) -> Interval:
 
 def bootstrap_ratio(numerator, denominator) -> Interval:
     """mean(numerator) / mean(denominator) over paired seeds (one pair per seed) and its 95 %
-    bootstrap interval, resampling the pairs; NaN where a resample's denominator mean is ≤ 0."""
+    bootstrap interval, resampling the pairs; NaN where the denominator's mean is below
+    RATIO_MIN_TRAINING_M, no interval where a resample's is ≤ 0."""
     top = np.asarray(numerator, dtype=np.float64).ravel()
     bottom = np.asarray(denominator, dtype=np.float64).ravel()
-    value = float(top.mean() / bottom.mean()) if bottom.size and bottom.mean() > 0 else float("nan")
+    value = float(top.mean() / bottom.mean()) if bottom.size and bottom.mean() >= RATIO_MIN_TRAINING_M else float("nan")
     if top.size < 2 or not np.isfinite(value):
         return Interval(value, float("nan"), float("nan"))
     picks = np.random.default_rng(BOOTSTRAP_SEED).integers(0, top.size, size=(BOOTSTRAP_RESAMPLES, top.size))
