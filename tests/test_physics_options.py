@@ -54,3 +54,91 @@ def test_bad_physics_settings_are_refused(tmp_path, section, message):
     with pytest.raises(UserError) as error:
         load_config(preset="smoke", config_file=path)
     assert message in str(error.value)
+
+
+# --- [judge]: search on cheaper physics, judge on RK4 -------------------------------------------
+
+JUDGED = """
+[run]
+generations = 3
+read_best_at = 2
+[simulation]
+integrator = "implicitfast"
+[judge]
+integrator = "rk4"
+"""
+
+
+def test_a_run_trained_on_implicitfast_selects_on_rk4_and_resumes_exactly(tmp_path, run_cli):
+    import json
+
+    from decloco.controllers import read_params
+    from decloco.evolution import config_from_params_metadata
+    from decloco.evolution.rundir import read_checkpoint
+    from decloco.fitness import FitnessConfig
+    from decloco.simulation.perturbation import DEFAULT_SIGMA, episode_perturbations
+    from decloco.evolution.training import SELECTION_STREAM
+
+    config_file = tmp_path / "judged.toml"
+    config_file.write_text(JUDGED)
+    whole, resumed = tmp_path / "whole", tmp_path / "resumed"
+    assert run_cli("train", "--preset", "smoke", "--config", str(config_file), "--out", str(whole))[0] == 0
+    assert run_cli("train", "--preset", "smoke", "--config", str(config_file), "--generations", "2",
+                   "--out", str(resumed))[0] == 0
+    code, _, stderr = run_cli("train", "--resume", str(resumed), "--generations", "3")
+    assert code == 0, stderr
+    assert [line.split(",")[:-2] for line in (whole / "generations.csv").read_text().splitlines()] == \
+        [line.split(",")[:-2] for line in (resumed / "generations.csv").read_text().splitlines()]
+    best = json.loads((whole / "best.json").read_text())
+    assert best == json.loads((resumed / "best.json").read_text())
+    assert best["physics"] == {"training": "implicitfast, 1 ms", "judge": "rk4, 1 ms"}
+    assert best["perturbed"]["physics"] == "rk4, 1 ms"
+    assert all(candidate["physics"] == "rk4, 1 ms" for candidate in best["candidates"])
+    assert read_checkpoint(whole / "checkpoint.pkl").config.judge.integrator == "rk4"
+
+    # The selection's numbers are RK4's: re-measure the chosen candidate on both physics.
+    controller, params, metadata = read_params(whole / "best.json")
+    config = config_from_params_metadata(metadata)
+    fitness = {}
+    for simulation in (config.judge_simulation, config.simulation):
+        robots = [build_model(standard_body(name), **simulation.model_options()) for name in config.run.bodies]
+        noise = [episode_perturbations(r.body.name, r.num_hinges, simulation.num_controls, config.simulation.perturbation
+                                       or DEFAULT_SIGMA, (config.run.seed, SELECTION_STREAM), config.run.select_repeats, 1)
+                 for r in robots]
+        with make_engine(robots, simulation, 1) as engine:
+            fitness[simulation.integrator] = evaluate(engine, controller, params[None], config.fitness,
+                                                      repeats=config.run.select_repeats, target_noise=noise).fitness[0]
+    assert fitness["rk4"] == best["fitness"] != fitness["implicitfast"]
+    assert FitnessConfig(**metadata["config"]["fitness"]) == config.fitness
+
+    # evaluate judges it on RK4 and says so, in the table and in its JSON
+    code, stdout, stderr = run_cli("evaluate", str(whole / "best.json"), "--bodies", "spider", "--repeats", "2")
+    assert code == 0, stderr
+    assert "trained on implicitfast, 1 ms, judged on rk4, 1 ms" in " ".join(stdout.split())
+    code, stdout, _ = run_cli("evaluate", str(whole / "best.json"), "--bodies", "spider", "--repeats", "2", "--json")
+    assert json.loads(stdout)["physics"] == "rk4, 1 ms"
+
+
+def test_presets_judge_on_rk4_and_an_old_run_without_a_judge_keeps_its_own_physics():
+    from decloco.evolution.config import config_from_dict
+
+    for preset in ("paper", "quick"):
+        assert load_config(preset=preset).judge_simulation.integrator == "rk4"
+    settings = load_config(preset="smoke").as_dict()
+    settings["simulation"]["integrator"] = "implicitfast"
+    del settings["judge"]  # a config.toml written before [judge] existed
+    assert config_from_dict(settings).judge_simulation.integrator == "implicitfast"
+
+
+@pytest.mark.parametrize("section, message", [
+    ({"integrator": "leapfrog"}, "[judge] integrator: unknown integrator 'leapfrog'"),
+    ({"backend": "opengl"}, "[judge] backend: unknown backend 'opengl'"),
+    ({"timestep": -0.001}, "[judge] timestep must not be negative"),
+    ({"timestep": 0.5}, "[judge] timestep must be at most 0.01"),
+])
+def test_bad_judge_settings_are_refused(tmp_path, section, message):
+    path = tmp_path / "c.toml"
+    path.write_text("[judge]\n" + "".join(f"{k} = {v!r}\n".replace("'", '"') for k, v in section.items()))
+    with pytest.raises(UserError) as error:
+        load_config(preset="smoke", config_file=path)
+    assert message in str(error.value)

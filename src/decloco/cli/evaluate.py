@@ -11,9 +11,9 @@ from rich.console import Console
 from rich.table import Table
 
 from decloco.bodies import TRAIN_BODIES
-from decloco.cli.options import (SEED, SECONDS, FloatRange, IntRange, backend_options, every_core_if_zero,
+from decloco.cli.options import (SEED, SECONDS, ControllerChoice, FloatRange, IntRange, backend_options, every_core_if_zero,
                                  threads_option, with_backend, with_seconds)
-from decloco.controllers import CONTROLLER_NAMES, make_controller, random_params
+from decloco.controllers import make_controller, random_params
 from decloco.errors import UserError
 from decloco.fitness import FitnessConfig
 from decloco.limits import check_batch
@@ -33,7 +33,7 @@ def register(cli: click.Group) -> None:
 @click.argument("source", required=False, metavar="RUN_DIR|PARAMS_FILE")
 @click.option("--random", "random_count", type=IntRange(min=1), metavar="N",
               help="Evaluate N random parameter vectors, uniform in (-1, 1), instead of a file.")
-@click.option("--controller", type=click.Choice(CONTROLLER_NAMES),
+@click.option("--controller", type=ControllerChoice(),
               help="With --random: the controller to draw for (default decloco).")
 @click.option("--bodies", metavar="train|test|all|NAME,...",
               help="Bodies to evaluate, comma-separated (default: train,test for a solution; train for --random).")
@@ -75,6 +75,9 @@ def evaluate(source, random_count, controller, bodies, repeats, perturb, determi
         title = f"{solution.path} ({chosen.name}" + (
             f", generation {solution.generation})" if solution.generation is not None else ")"
         )
+        trained = solution.training_simulation
+        if trained is not None and trained.physics != solution.simulation.physics:
+            title += f"\ntrained on {trained.physics}, judged on {solution.simulation.physics}"
         bodies = "train,test" if bodies is None else bodies
     else:
         chosen = make_controller(controller or "decloco")
@@ -104,7 +107,8 @@ def print_report(report: Report, title: str, console: Console) -> None:
     dx and F are medians over the repeats with [p10, p90] (means over solutions when there
     are several); the terms are means over the repeats."""
     many = report.solutions > 1
-    episode = f"{report.simulation.seconds:g} s episodes, {report.repeats} repeat{'s' * (report.repeats > 1)}"
+    episode = (f"{report.simulation.seconds:g} s episodes on {report.simulation.physics}, "
+               f"{report.repeats} repeat{'s' * (report.repeats > 1)}")
     if report.noise is not None:
         episode += f", noise σ {report.noise:g} and random yaw (seed {report.seed})"
     elif report.perturb is not None:

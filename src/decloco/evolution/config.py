@@ -15,6 +15,9 @@ Sections::
     [fitness]     -> decloco.fitness.FitnessConfig(**section)
     [optimizer]   radius_init, max_speed, center_learning_rate, momentum,
                   stdev_learning_rate, ranking, symmetric, init_low, init_high, algorithm
+    [judge]       integrator, timestep, backend: the physics that measures the centre and
+                  selects best.json, and that evaluation and reports use for the run's models
+                  (empty / 0: the training's own). Search may use cheaper physics; RK4 judges.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from __future__ import annotations
 import copy
 import math
 import tomllib
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -30,17 +33,18 @@ from typing import Any
 from decloco.bodies import Body, body_set, standard_names
 from decloco.bodies.sets import KEYWORDS as SET_KEYWORDS
 from decloco.bodies.mjcf import INTEGRATORS
-from decloco.controllers import CONTROLLER_NAMES, Controller, controller_kind, make_controller
+from decloco.controllers import Controller, controller_kind, controller_names, make_controller
 from decloco.errors import UserError
 from decloco.fitness import FitnessConfig
 from decloco.limits import (MAX_CANDIDATES, MAX_GENERATIONS, MAX_HIDDEN, MAX_NEIGHBOURS, MAX_PERTURBATION,
                             MAX_POPSIZE, MAX_REPEATS, MAX_SINUSOIDS, MAX_THREADS, check_batch, check_episode)
 from decloco.simulation import SimulationConfig
-from decloco.simulation.factory import BACKENDS, WARP_DEVICES
+from decloco.simulation.engine import WARP_DEVICES
+from decloco.simulation.factory import BACKENDS
 from decloco.userfiles import read_user_text
 
 PRESETS = ("paper", "quick", "smoke")
-SECTIONS = ("run", "simulation", "fitness", "optimizer")
+SECTIONS = ("run", "simulation", "fitness", "optimizer", "judge")
 RANKINGS = ("centered", "linear", "nes", "normalized", "raw")  # evotorch.tools.ranking.rankers
 ALGORITHMS = ("pgpe", "snes", "cmaes")
 
@@ -84,13 +88,32 @@ class OptimizerConfig:
 
 
 @dataclass(frozen=True)
+class JudgeConfig:
+    """The physics that judges a run's models (the centre checks, the final selection of
+    best.json, and ``evaluate`` and ``report`` of them), where it differs from the physics the
+    search trains on. Empty integrator or backend and timestep 0 keep the training's own."""
+
+    integrator: str = ""
+    timestep: float = 0.0
+    backend: str = ""
+
+
+@dataclass(frozen=True)
 class Config:
-    """Every setting of a run; ``as_dict`` gives the four sections as plain TOML/JSON values."""
+    """Every setting of a run; ``as_dict`` gives the sections as plain TOML/JSON values."""
 
     run: RunConfig = field(default_factory=RunConfig)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
     fitness: FitnessConfig = field(default_factory=FitnessConfig)
     optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
+    judge: JudgeConfig = field(default_factory=JudgeConfig)
+
+    @property
+    def judge_simulation(self) -> SimulationConfig:
+        """The training's simulation with the judge's physics: what measures and selects models."""
+        judge, simulation = self.judge, self.simulation
+        return replace(simulation, integrator=judge.integrator or simulation.integrator,
+                       timestep=judge.timestep or simulation.timestep, backend=judge.backend or simulation.backend)
 
     def as_dict(self) -> dict[str, dict[str, Any]]:
         result = {name: asdict(getattr(self, name)) for name in SECTIONS}
@@ -112,7 +135,8 @@ class Config:
         return dumps_toml(self.as_dict())
 
 
-_SECTION_TYPES = {"run": RunConfig, "simulation": SimulationConfig, "fitness": FitnessConfig, "optimizer": OptimizerConfig}
+_SECTION_TYPES = {"run": RunConfig, "simulation": SimulationConfig, "fitness": FitnessConfig, "optimizer": OptimizerConfig,
+                  "judge": JudgeConfig}
 # Settings that are whole counts, and the least value each may take.
 _COUNTS = {
     ("run", "neighbours"): 0, ("run", "sinusoids"): 1, ("run", "hidden"): 1, ("run", "generations"): 1,
@@ -130,7 +154,7 @@ _MOST = {
 }
 _POSITIVE = {("simulation", "seconds"), ("simulation", "timestep"), ("optimizer", "radius_init"), ("optimizer", "max_speed"),
              ("optimizer", "center_learning_rate")}
-_NON_NEGATIVE = {("optimizer", "stdev_learning_rate"), ("simulation", "perturbation")}
+_NON_NEGATIVE = {("optimizer", "stdev_learning_rate"), ("simulation", "perturbation"), ("judge", "timestep")}
 _MAX_SEED = 2**63 - 1
 MAX_TIMESTEP = 0.01  # s: a bound against slips (17 steps of it are already a 170-ms control period)
 
@@ -205,8 +229,8 @@ def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool
 
     run = sections["run"]
     controller = run.get("controller", RunConfig.controller)
-    if controller not in CONTROLLER_NAMES:
-        raise UserError(f"[run] controller: unknown controller {controller!r} (known: {', '.join(CONTROLLER_NAMES)})")
+    if controller not in controller_names():
+        raise UserError(f"[run] controller: unknown controller {controller!r} (known: {', '.join(controller_names())})")
     kind = controller_kind(controller)
     if kind.fixed_neighbours is not None:
         run["neighbours"] = kind.fixed_neighbours  # e.g. SCN-0, the no-neighbour ablation, whatever the preset says
@@ -229,6 +253,7 @@ def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool
         simulation=SimulationConfig(**sections["simulation"]),
         fitness=fitness,
         optimizer=OptimizerConfig(**sections["optimizer"]),
+        judge=JudgeConfig(**sections["judge"]),
     )
     optimizer = config.optimizer
     if optimizer.ranking not in RANKINGS:
@@ -262,6 +287,18 @@ def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool
     if config.simulation.perturbation > MAX_PERTURBATION:
         raise UserError(f"[simulation] perturbation must be at most {MAX_PERTURBATION} rad (a micro-perturbation), "
                         f"got {config.simulation.perturbation!r}")
+    judge = config.judge
+    if judge.integrator and judge.integrator not in INTEGRATORS:
+        raise UserError(f"[judge] integrator: unknown integrator {judge.integrator!r} "
+                        f"(known: {', '.join(INTEGRATORS)}, or \"\" for the training's own)")
+    if judge.backend and judge.backend not in BACKENDS:
+        raise UserError(f"[judge] backend: unknown backend {judge.backend!r} (known: {', '.join(BACKENDS)}, "
+                        "or \"\" for the training's own)")
+    if judge.timestep > MAX_TIMESTEP:
+        raise UserError(f"[judge] timestep must be at most {MAX_TIMESTEP} s, got {judge.timestep!r}")
+    if judge.timestep:
+        check_episode(config.simulation.seconds, config.simulation.control_period, "[judge] timestep",
+                      timestep=judge.timestep)
     simulation = config.simulation
     check_episode(simulation.seconds, simulation.control_period, "[simulation] seconds", timestep=simulation.timestep)
     if config.fitness.repeats > 1 and config.simulation.perturbation == 0:

@@ -32,13 +32,15 @@ class PerturbedMeasure:
 
     fitness: (solutions,) the run's aggregate over its bodies of each body's mean fitness;
     bodies: body name -> {"displacement_x": (median, p10, p90) per solution as lists,
-    "fitness": the same}; repeats and perturbation: the episodes per body and their σ.
+    "fitness": the same}; repeats and perturbation: the episodes per body and their σ; physics:
+    the simulation that measured them in words (``SimulationConfig.physics``: the run's judge).
     """
 
     fitness: np.ndarray
     bodies: dict[str, dict[str, list[list[float]]]]
     repeats: int
     perturbation: float
+    physics: str = ""
 
     def summary(self, index: int) -> dict:
         """Solution ``index``'s numbers as plain JSON values."""
@@ -46,6 +48,7 @@ class PerturbedMeasure:
             "fitness": float(self.fitness[index]),
             "repeats": self.repeats,
             "perturbation": self.perturbation,
+            "physics": self.physics,
             "bodies": {name: {term: {"median": values[0][index], "p10": values[1][index], "p90": values[2][index]}
                               for term, values in terms.items()} for name, terms in self.bodies.items()},
         }

@@ -135,7 +135,7 @@ class RunDirectory(Observer):
             self.path / BEST_FILE, self.config.controller(), candidate.params, kind=SELECTED_KIND,
             generation=selection.generation, fitness=float(selection.measure.fitness[chosen]), seed=self.config.run.seed,
             selected=selection.labels[chosen], perturbed=measured[chosen], candidates=measured,
-            config=self.config.as_dict(),
+            physics=self.physics(), config=self.config.as_dict(),
         )
 
     def started(self, info: RunInfo) -> None:
@@ -226,13 +226,19 @@ class RunDirectory(Observer):
         write_params(
             self.path / name, self.config.controller(), solution.params,
             kind=kind, generation=solution.generation, fitness=solution.fitness, seed=self.config.run.seed,
-            terms=solution.terms, config=self.config.as_dict(),
+            terms=solution.terms, physics=self.physics(), config=self.config.as_dict(),
         )
 
     def write_center(self, generation: int, params, measure: PerturbedMeasure | None) -> None:
         extra = {} if measure is None else {"perturbed": measure.summary(0)}
         write_params(self.path / CENTER_FILE, self.config.controller(), params, kind="centre",
-                     generation=generation, seed=self.config.run.seed, **extra, config=self.config.as_dict())
+                     generation=generation, seed=self.config.run.seed, **extra, physics=self.physics(),
+                     config=self.config.as_dict())
+
+    def physics(self) -> dict[str, str]:
+        """Which physics each number of a params file is from: "training" for the sampled fitness
+        and terms, "judge" for the perturbed measures and the selection ([judge])."""
+        return {"training": self.config.simulation.physics, "judge": self.config.judge_simulation.physics}
 
     def has_selection(self, generation: int) -> bool:
         """Whether best.json is the selection made at the end of ``generation`` generations."""

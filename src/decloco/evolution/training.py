@@ -32,7 +32,9 @@ from decloco.evolution.config import Config
 from decloco.evolution.problem import EVAL_DATA_TERMS, GenerationPlan, LocomotionProblem
 from decloco.evolution.records import LOGGED_TERMS, GenerationStats, PerturbedMeasure, Selection, Solution
 from decloco.evolution.searchers import center, make_searcher, restore_searcher, searcher_state, stdev_norm
+from decloco.bodies.mjcf import build_model
 from decloco.fitness import evaluate
+from decloco.simulation import make_engine
 from decloco.simulation.perturbation import DEFAULT_SIGMA, episode_perturbations
 
 STATE_VERSION = 1
@@ -94,6 +96,7 @@ class Training:
     best: Solution | None = None
     plan: GenerationPlan | None = None  # of the last generation evaluated
     top_samples: list[Solution] = field(default_factory=list)  # the best generation-bests, best first
+    _judge: object | None = None  # the engine on the judge's physics, when it is not the training's
 
     @classmethod
     def start(cls, config: Config, *, threads: int | None = None, actors: int | None = None) -> "Training":
@@ -124,6 +127,9 @@ class Training:
         return cls(config=config, problem=problem, searcher=searcher, schedule=schedule)
 
     def close(self) -> None:
+        if self._judge is not None:
+            self._judge.close()
+            self._judge = None
         if self.problem.actors:
             self.problem.kill_actors()
         self.problem.close()
@@ -195,11 +201,11 @@ class Training:
         episodes each, the same draws for every call of the run (a fixed key of its seed)."""
         sigma = self.config.simulation.perturbation or DEFAULT_SIGMA
         repeats = self.config.run.select_repeats
-        engine = self.problem.engine()
+        engine, judge = self.judge_engine(), self.config.judge_simulation
         key = (self.config.run.seed, SELECTION_STREAM)
         robots = {robot.body.name: robot for robot in engine.robots}
         names = self.measured_bodies()
-        noise = [episode_perturbations(name, robots[name].num_hinges, self.config.simulation.num_controls, sigma,
+        noise = [episode_perturbations(name, robots[name].num_hinges, judge.num_controls, sigma,
                                        key, repeats, len(params)) for name in names]
         evaluation = evaluate(engine, self.problem.controller, params, self.config.fitness, repeats=repeats,
                               target_noise=noise, bodies=names)
@@ -208,7 +214,20 @@ class Training:
                    for term in ("displacement_x", "fitness")}
             for name, episodes in evaluation.per_episode.items()
         }
-        return PerturbedMeasure(fitness=evaluation.fitness, bodies=bodies, repeats=repeats, perturbation=sigma)
+        return PerturbedMeasure(fitness=evaluation.fitness, bodies=bodies, repeats=repeats, perturbation=sigma,
+                                physics=judge.physics)
+
+    def judge_engine(self):
+        """The engine of the centre checks and the selection: the training's own, or one on the
+        judge's physics ([judge]) over the measured bodies, made once."""
+        judge = self.config.judge_simulation
+        if judge == self.config.simulation:
+            return self.problem.engine()
+        if self._judge is None:
+            names = set(self.measured_bodies())
+            robots = [build_model(body, **judge.model_options()) for body in self.problem.bodies if body.name in names]
+            self._judge = make_engine(robots, judge, self.problem.engine_threads)
+        return self._judge
 
     def measured_bodies(self) -> list[str]:
         """The bodies the centre and the candidates are measured on (``measured_bodies``)."""

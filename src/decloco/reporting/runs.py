@@ -37,6 +37,8 @@ class SavedSolution:
     """A params file read back: the parameters and the settings to evaluate them as trained.
 
     params: (num_params,). training_bodies: the names (or body files) the run trained on.
+    simulation: the physics its models are judged on (the run's [judge], else its training
+    physics); training_simulation: the physics the search trained on.
     """
 
     path: Path
@@ -46,6 +48,7 @@ class SavedSolution:
     fitness: FitnessConfig
     training_bodies: tuple[str, ...]
     metadata: dict
+    training_simulation: SimulationConfig | None = None
 
     @property
     def generation(self) -> int | None:
@@ -193,5 +196,6 @@ def _read_solution(path: Path, run_dir: Path | None) -> SavedSolution:
         raise UserError(
             f"{path}: holds {controller.name} parameters but its run was configured for {named!r}"
         )
-    return SavedSolution(path=path, controller=controller, params=params, simulation=config.simulation,
-                         fitness=config.fitness, training_bodies=config.run.bodies, metadata=metadata)
+    return SavedSolution(path=path, controller=controller, params=params, simulation=config.judge_simulation,
+                         fitness=config.fitness, training_bodies=config.run.bodies, metadata=metadata,
+                         training_simulation=config.simulation)
