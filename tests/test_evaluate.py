@@ -11,6 +11,7 @@ import pytest
 from decloco.bodies import build_model, resolve_body, role
 from decloco.controllers import make_controller, random_params, write_params
 from decloco.fitness import FitnessConfig, evaluate
+from decloco.reporting.statistics import RATIO_MIN_TRAINING_M
 from decloco.reporting.evaluation import (
     REPORTED_TERMS as TERMS, evaluate_solutions, select_bodies, yawed_state,
 )
@@ -80,7 +81,10 @@ def test_groups_and_effect_sizes_are_reported_between_training_and_test(solution
     comparison = report.effect_sizes["fitness"]
     assert (comparison.n_train, comparison.n_test) == (2, 1)
     train = [report.bodies[n].mean("displacement_x")[0] for n in ("babya", "insect")]
-    assert report.generalisation == pytest.approx(report.bodies["gecko"].mean("displacement_x")[0] / np.mean(train))
+    if np.mean(train) >= RATIO_MIN_TRAINING_M:
+        assert report.generalisation == pytest.approx(report.bodies["gecko"].mean("displacement_x")[0] / np.mean(train))
+    else:  # a training mean this small gives no ratio (docs/results.md shows n/a)
+        assert math.isnan(report.generalisation)
 
 
 def test_noise_makes_repeats_differ_and_is_reproducible_by_seed(solution):

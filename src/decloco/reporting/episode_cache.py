@@ -2,21 +2,40 @@
 
 A study's report re-runs every run's best solution on dozens of bodies, 16 episodes each: tens
 of millions of physics steps. Adding a group or a seed should not pay for the others again. A
-body's episodes are a pure function of what the key holds (the controller and its parameters,
-the simulation and fitness settings, the repeats and their perturbation, the seed, the body's
-tree, and the versions of decloco and MuJoCo), and do not depend on the other bodies evaluated
-with them (``evaluation``: draws from seed, repeat and body name). So each evaluation's key
-names one file, ``KEY.npz``, holding every body it has seen: one array ``BODY|TREE`` per body
-(terms x solutions x repeats, float64) and the term names and dtypes.
+body's episodes are a pure function of what the key holds, and do not depend on the other
+bodies evaluated with them (``evaluation``: draws from seed, repeat and body name). The key is
+built from what the episodes really depend on, so a stale entry cannot be served:
 
-Files are written whole (``atomic``); a file that does not read back is ignored and rewritten.
+- the evaluation: the controller kind and its parameters, the simulation and fitness settings,
+  the repeats and their perturbation, the seed, the MuJoCo version;
+- the code that makes episodes (``code_digest``): the engines, the perturbation draws, the
+  fitness, the MJCF builder and the hinge layout, read as their syntax trees without comments
+  or docstrings, plus every method of the controller's own classes and the evaluation's
+  simulate step, taken from the live objects;
+- per body (``body_key``): its name, a digest of its tree, and a digest of the exact compiled
+  model the engine steps (MuJoCo's binary model of ``build_model`` with these settings), so a
+  changed friction, mass or solver option is another body;
+- the machine's arithmetic (``machine``): numpy's version, the CPU features its loops dispatch
+  on, and the BLAS library and kernel family it runs. The same code gives other last bits on
+  another CPU (measured: MLP-4's batched matrix products on an AVX-512 machine's OpenBLAS kernel
+  against this AMD EPYC's), and a chaotic episode turns last bits into centimetres.
+
+Each evaluation's key names one file, ``KEY.npz``, holding every body it has seen: one array
+``BODY|TREE|MODEL`` per body (terms x solutions x repeats, float64) and the term names and
+dtypes. Files are written whole (``atomic``); a file that does not read back is ignored and
+rewritten. ``hits`` and ``misses`` count the bodies read and simulated.
 """
 
 from __future__ import annotations
 
+import ast
+import functools
 import hashlib
+import importlib
+import inspect
 import io
 import json
+import textwrap
 import zipfile
 from dataclasses import asdict
 from pathlib import Path
@@ -24,20 +43,90 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-import decloco
 from decloco.atomic import atomic_write_bytes
-from decloco.bodies import Body
+from decloco.bodies import Body, build_model
 from decloco.bodies.generator import body_file_text
 from decloco.controllers import Controller
 from decloco.fitness import FitnessConfig
 from decloco.simulation import SimulationConfig
 
-FORMAT = 1
+FORMAT = 2  # 2: keys hold the code and compiled-model digests
+# The modules whose code decides what an episode gives (reporting's own simulate step is added
+# by ``evaluation``, the controller's classes from the object itself).
+EPISODE_MODULES = (
+    "decloco.bodies.geometry", "decloco.bodies.mjcf", "decloco.bodies.layout", "decloco.bodies.tree",
+    "decloco.controllers.networks", "decloco.simulation.engine", "decloco.simulation.warp_engine",
+    "decloco.simulation.perturbation", "decloco.fitness",
+)
 
 
-def body_key(body: Body) -> str:
-    """The body's name and a digest of its tree: a changed body file is a different body."""
-    return f"{body.name}|{hashlib.sha256(body_file_text(body).encode()).hexdigest()[:16]}"
+def _normalised(source: str) -> str:
+    """The syntax tree of ``source`` without docstrings: comments and layout never change it."""
+    tree = ast.parse(textwrap.dedent(source))
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
+                and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree)
+
+
+@functools.lru_cache(maxsize=None)
+def _module_digest(name: str) -> str:
+    module = importlib.import_module(name)
+    return hashlib.sha256(_normalised(Path(module.__file__).read_text()).encode()).hexdigest()
+
+
+def _object_source(thing) -> str:
+    try:
+        return _normalised(inspect.getsource(thing))
+    except (OSError, TypeError):  # no source to read (a builtin, a class made at run time)
+        return repr(getattr(thing, "__code__", thing))
+
+
+def code_digest(controller, *functions) -> str:
+    """A digest of the code that produces episodes: ``EPISODE_MODULES``, every method and class
+    attribute defined on the controller's classes (its MRO, so a subclass or a patched method
+    counts), and ``functions`` (the caller's own simulate step)."""
+    parts = [_module_digest(name) for name in EPISODE_MODULES]
+    for cls in type(controller).__mro__:
+        if cls is object:
+            continue
+        for attribute, value in sorted(vars(cls).items()):
+            if callable(value) or isinstance(value, (property, staticmethod, classmethod)):
+                parts.append(f"{cls.__qualname__}.{attribute}:{_object_source(getattr(value, 'fget', value))}")
+            elif not attribute.startswith("__"):
+                parts.append(f"{cls.__qualname__}.{attribute}={value!r}")
+    parts += [_object_source(function) for function in functions]
+    return hashlib.sha256("\n".join(parts).encode()).hexdigest()
+
+
+@functools.lru_cache(maxsize=None)
+def machine() -> dict:
+    """What the same code may compute differently on another machine (module docstring)."""
+    from numpy._core._multiarray_umath import __cpu_features__
+    from threadpoolctl import threadpool_info
+
+    blas = sorted(f"{info.get('internal_api')} {info.get('version')} {info.get('architecture')}"
+                  for info in threadpool_info() if info.get("user_api") == "blas")
+    return {"numpy": np.__version__, "cpu": sorted(name for name, on in __cpu_features__.items() if on),
+            "blas": blas}
+
+
+def model_digest(body: Body, simulation: SimulationConfig) -> str:
+    """A digest of the compiled model the engine steps for ``body`` with these settings."""
+    model = build_model(body, **simulation.model_options()).model
+    buffer = np.empty(mujoco.mj_sizeModel(model), dtype=np.uint8)
+    mujoco.mj_saveModel(model, None, buffer)
+    return hashlib.sha256(buffer.tobytes()).hexdigest()[:16]
+
+
+def body_key(body: Body, simulation: SimulationConfig) -> str:
+    """The body's name, a digest of its tree and one of its compiled model: a changed body file,
+    or a builder that compiles the same tree differently, is a different body."""
+    tree = hashlib.sha256(body_file_text(body).encode()).hexdigest()[:16]
+    return f"{body.name}|{tree}|{model_digest(body, simulation)}"
 
 
 class EpisodeCache:
@@ -50,18 +139,19 @@ class EpisodeCache:
 
     @staticmethod
     def key(controller: Controller, params: np.ndarray, simulation: SimulationConfig, fitness: FitnessConfig,
-            *, repeats: int, noise: float | None, perturb: float | None, seed: int) -> str:
-        """The digest naming one evaluation's file: everything its episodes depend on but the body."""
+            *, repeats: int, noise: float | None, perturb: float | None, seed: int, code: str) -> str:
+        """The digest naming one evaluation's file: everything its episodes depend on but the body
+        (``code``: ``code_digest`` of the controller and the caller's simulate step)."""
         description = json.dumps({
-            "format": FORMAT, "decloco": decloco.__version__, "mujoco": mujoco.__version__,
-            "controller": controller.name, "params": hashlib.sha256(np.ascontiguousarray(params, np.float64)
-                                                                    .tobytes()).hexdigest(),
+            "format": FORMAT, "mujoco": mujoco.__version__, "code": code, "machine": machine(),
+            "controller": controller.name, **controller.sizes(),
+            "params": hashlib.sha256(np.ascontiguousarray(params, np.float64).tobytes()).hexdigest(),
             "shape": list(params.shape), "simulation": asdict(simulation), "fitness": asdict(fitness),
             "repeats": repeats, "noise": noise, "perturb": perturb, "seed": seed,
         }, sort_keys=True)
         return hashlib.sha256(description.encode()).hexdigest()[:24]
 
-    def load(self, key: str, bodies: list[Body]) -> dict[str, dict[str, np.ndarray]]:
+    def load(self, key: str, bodies: list[Body], simulation: SimulationConfig) -> dict[str, dict[str, np.ndarray]]:
         """Body name -> term -> array for those of ``bodies`` stored under ``key``."""
         stored = self._read(key)
         if not stored:
@@ -69,13 +159,13 @@ class EpisodeCache:
         names, dtypes = stored.pop("terms").tolist(), stored.pop("dtypes").tolist()
         found = {}
         for body in bodies:
-            stack = stored.get(body_key(body))
+            stack = stored.get(body_key(body, simulation))
             if stack is not None:
                 found[body.name] = {name: stack[index].astype(dtypes[index]) for index, name in enumerate(names)}
         self.hits += len(found)
         return found
 
-    def store(self, key: str, bodies: list[tuple[Body, dict[str, np.ndarray]]]) -> None:
+    def store(self, key: str, bodies: list[tuple[Body, dict[str, np.ndarray]]], simulation: SimulationConfig) -> None:
         """Add each (body, its terms) to the file of ``key`` (rewritten whole)."""
         if not bodies:
             return
@@ -87,7 +177,7 @@ class EpisodeCache:
         arrays["terms"] = np.array(names)
         arrays["dtypes"] = np.array([np.asarray(first[name]).dtype.str for name in names])
         for body, terms in bodies:
-            arrays[body_key(body)] = np.stack([np.asarray(terms[name], dtype=np.float64) for name in names])
+            arrays[body_key(body, simulation)] = np.stack([np.asarray(terms[name], dtype=np.float64) for name in names])
         buffer = io.BytesIO()
         np.savez_compressed(buffer, **arrays)
         self.folder.mkdir(parents=True, exist_ok=True)

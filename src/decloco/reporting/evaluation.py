@@ -26,7 +26,7 @@ from decloco.controllers import Controller
 from decloco.errors import UserError
 from decloco.fitness import FITNESS_TERMS, FitnessConfig, evaluate, solution_fitness
 from decloco.limits import check_batch
-from decloco.reporting.episode_cache import EpisodeCache
+from decloco.reporting.episode_cache import EpisodeCache, code_digest
 from decloco.reporting.statistics import GroupComparison, compare_groups, generalisation_ratio
 from decloco.simulation import SimulationConfig, make_engine
 from decloco.simulation.perturbation import episode_perturbations
@@ -108,19 +108,25 @@ class Report:
 
     def transfer(self) -> dict[str, dict]:
         """Per group (train, test, other): over its bodies, the median of each body's median dx,
-        and the share of bodies whose median dx reaches each of ``TRANSFER_THRESHOLDS_M``; one
-        number per solution, lists."""
+        the share of bodies whose median dx reaches each of ``TRANSFER_THRESHOLDS_M``, the median
+        of each body's median planar distance |xy| (Revolve2's usual measure) and the share that
+        move at least the first threshold in the plane and go forward (median dx > 0); one number
+        per solution, lists."""
         summary = {}
         for group in GROUPS:
             members = self.group(group)
             if not members:
                 continue
             medians = np.stack([body.median("displacement_x") for body in members])  # bodies x solutions
+            planar = np.stack([body.median("displacement_xy") for body in members])
             summary[group] = {
                 "bodies": len(members),
                 "median_displacement_x": np.median(medians, axis=0).tolist(),
                 **{f"share_at_least_{threshold:g}_m": (medians >= threshold).mean(axis=0).tolist()
                    for threshold in TRANSFER_THRESHOLDS_M},
+                "median_displacement_xy": np.median(planar, axis=0).tolist(),
+                # moves (median planar distance >= 0.15 m) and goes forward (median dx > 0)
+                "share_moving_forward": ((planar >= TRANSFER_THRESHOLDS_M[0]) & (medians > 0)).mean(axis=0).tolist(),
             }
         return summary
 
@@ -145,6 +151,7 @@ class Report:
             "aggregate": self.fitness_config.aggregate,
             "repeats": self.repeats,
             "seconds": self.simulation.seconds,
+            "physics": self.simulation.physics,
             "noise": self.noise,
             "perturb": self.perturb,
             "seed": self.seed,
@@ -190,12 +197,12 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
     check_batch(len(params) * repeats, simulation.num_controls, [body.num_hinges for body in bodies],
                 copies=1 if noise is None and perturb is None else 2)
     key = cache.key(controller, params, simulation, fitness, repeats=repeats, noise=noise, perturb=perturb,
-                    seed=seed) if cache is not None else ""
-    stored = cache.load(key, list(bodies)) if cache is not None else {}
+                    seed=seed, code=code_digest(controller, _simulate, _noise_inputs)) if cache is not None else ""
+    stored = cache.load(key, list(bodies), simulation) if cache is not None else {}
     simulated = _simulate(controller, params, [body for body in bodies if body.name not in stored],
                           simulation, fitness, repeats, noise, perturb, seed, threads)
     if cache is not None:
-        cache.store(key, [(body, simulated[body.name]) for body in bodies if body.name in simulated])
+        cache.store(key, [(body, simulated[body.name]) for body in bodies if body.name in simulated], simulation)
     training = body_names(training)
     reports = {}
     for body in bodies:
