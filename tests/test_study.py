@@ -46,6 +46,11 @@ runs = ["pool-s0"]
 note = "20 generated bodies, 2 per generation"
 
 [[group]]
+name = "cpg"
+role = "generalist"
+runs = ["cpg-s0"]
+
+[[group]]
 name = "specialist-gecko"
 role = "specialist"
 runs = ["gecko-s0"]
@@ -60,7 +65,8 @@ def study_dir(tmp_path_factory) -> Path:
 
     root = tmp_path_factory.mktemp("study")
     runs = {"decloco-s0": ["--seed", "0"], "decloco-s1": ["--seed", "1"],
-            "scn0-s0": ["--controller", "scn0"], "paper-s0": ["--seed", "2"], "gecko-s0": ["--bodies", "gecko"]}
+            "scn0-s0": ["--controller", "scn0"], "paper-s0": ["--seed", "2"], "gecko-s0": ["--bodies", "gecko"],
+            "cpg-s0": ["--controller", "cpg"]}
     (root / "pool.toml").write_text('[run]\nbodies = ["generated:20:1"]\nbodies_per_generation = 2\n')
     runs["pool-s0"] = ["--config", str(root / "pool.toml")]
     for name, extra in runs.items():
@@ -81,7 +87,7 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
         assert heading in text
     goal = text.split("Every shipped model (and every generalist group's selected seed)", 1)[1].split("##", 1)[0]
     assert [line.split("|")[1].strip() for line in goal.splitlines() if line.startswith("| ")][1:] == [
-        "decloco", "scn0", "pool"]
+        "decloco", "scn0", "pool", "cpg"]
     luck = text.split("## How much was luck", 1)[1].split("## Figures", 1)[0]
     assert "| decloco | this one |" in luck and "| decloco-before | previous |" in luck
     transfer = text.split("## Transfer to held-out bodies", 1)[1].split("##", 1)[0]
@@ -91,6 +97,9 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
     assert "| decloco | decloco | spider, gecko (2) | 2 |" in rows[0] and "generated:20:1 (20) | 1 |" in rows[2]
     assert "- decloco: pool − decloco " in transfer and "The generalist, `models/generalist.json`" in transfer
     assert "95 % percentile bootstrap interval over seeds" in text
+    inputs = text.split("## Which inputs let a shared controller carry to new bodies", 1)[1].split("\n## ", 1)[0]
+    assert "| cpg | cpg | Revolve2's CPG network, weights from grid positions | 1 |" in inputs
+    assert "- cpg − decloco: " in inputs and "- cpg − scn0: " in inputs and "- cpg − pool" not in inputs  # same pool only
     assert sum(line.startswith("| spider | ") for line in text.splitlines()) == 1 and "| babyb | test |" in text
     figures = sorted(p.name for p in (tmp_path / "docs" / "results").iterdir())
     assert {"fig8_ablation.png", "displacement_decloco.png", "transfer_held_out.png"} <= set(figures)
@@ -139,19 +148,21 @@ def test_a_large_pool_is_re_run_on_the_bodies_its_run_measured_and_counted_per_d
     row = next(line for line in out.read_text().split("## Compute", 1)[1].splitlines() if line.startswith("| pool-s0 |"))
     cells = [cell.strip() for cell in row.strip("|").split("|")]
     measures = 2 + len(pool.run.best.metadata["candidates"])  # a centre check per generation, the candidates
-    assert cells[1:4] == ["2", f"{8 * 2 * 2 * 2:,}", f"{measures * MEASURED_BODIES * 4:,}"]  # popsize·gens·k·repeats
+    assert cells[1] == "rk4, 1 ms"  # the physics of its training and its judge
+    assert cells[2:5] == ["2", f"{8 * 2 * 2 * 2:,}", f"{measures * MEASURED_BODIES * 4:,}"]  # popsize·gens·k·repeats
 
 
 def test_the_generalist_is_the_group_that_transfers_best_and_ships_with_its_pool(run_cli, study_dir, tmp_path):
     from decloco.reporting.episode_cache import EpisodeCache
-    from decloco.reporting.study import held_out_median, load_study
+    from decloco.reporting.results import held_out_median
+    from decloco.reporting.study import load_study
 
     study = load_study(study_dir / "study.toml", threads=2, cache=EpisodeCache(study_dir / "cache"))
-    assert [group.name for group in study.transfer_groups] == ["decloco", "scn0", "pool"]
+    assert [group.name for group in study.transfer_groups] == ["decloco", "scn0", "pool", "cpg"]
     assert all(len(result.transfer.bodies) == 3 and result.transfer.repeats == 4
                for group in study.transfer_groups for result in group.runs)
     medians = {group.name: held_out_median(group) for group in study.transfer_groups}
-    assert len(set(medians.values())) == 3 and study.generalist.name == max(medians, key=medians.get)
+    assert len(set(medians.values())) == 4 and study.generalist.name == max(medians, key=medians.get)
     models = tmp_path / "models"
     assert run_cli("report", str(study_dir / "study.toml"), "--out", str(tmp_path / "r.md"), "--models", str(models))[0] == 0
     controller, params, metadata = read_params(models / "generalist.json")
@@ -196,6 +207,64 @@ def test_a_cached_body_is_read_back_exactly_and_a_changed_setting_misses(tmp_pat
     evaluate_solutions(controller, params, select_bodies("spider"), simulation=simulation, repeats=2, perturb=1e-4,
                        threads=2, cache=cache)
     assert cache.misses == 5
+
+
+def _cached_spider(cache, controller=None):
+    from decloco.controllers import make_controller, random_params
+    from decloco.reporting.evaluation import evaluate_solutions, select_bodies
+    from decloco.simulation import SimulationConfig
+
+    controller = controller or make_controller("decloco")
+    return evaluate_solutions(controller, random_params(make_controller("decloco"), 1, seed=3),
+                              select_bodies("spider"), simulation=SimulationConfig(seconds=0.1), repeats=1,
+                              perturb=1e-4, threads=1, cache=cache)
+
+
+def test_the_cache_misses_when_the_mjcf_builder_compiles_another_model(tmp_path, monkeypatch):
+    from decloco.bodies import geometry
+    from decloco.reporting.episode_cache import EpisodeCache
+
+    cache = EpisodeCache(tmp_path / "cache")
+    _cached_spider(cache)
+    _cached_spider(cache)
+    assert (cache.hits, cache.misses) == (1, 1)  # unchanged code: a hit
+    monkeypatch.setattr(geometry, "HINGE_ARMATURE", 0.02)  # the builder now writes another armature
+    changed = _cached_spider(cache)
+    assert (cache.hits, cache.misses) == (1, 2)
+    monkeypatch.undo()
+    again = _cached_spider(cache)
+    assert (cache.hits, cache.misses) == (2, 2)
+    assert not np.array_equal(changed.bodies["spider"].terms["displacement_x"],
+                              again.bodies["spider"].terms["displacement_x"])
+
+
+def test_the_cache_misses_when_a_controllers_targets_change(tmp_path, monkeypatch):
+    from decloco.bodies.geometry import HINGE_RANGE
+    from decloco.controllers import SCN
+    from decloco.reporting.episode_cache import EpisodeCache
+
+    cache = EpisodeCache(tmp_path / "cache")
+    _cached_spider(cache)
+    original = SCN.targets
+
+    def halved(self, prepared, state, observation, t, xp=np):
+        raw, state = original(self, prepared, state, observation, t, xp)
+        return xp.clip(raw / 2, -HINGE_RANGE, HINGE_RANGE), state
+
+    monkeypatch.setattr(SCN, "targets", halved)
+    _cached_spider(cache)
+    assert (cache.hits, cache.misses) == (0, 2)
+    monkeypatch.undo()
+    _cached_spider(cache)
+    assert (cache.hits, cache.misses) == (1, 2)
+
+
+def test_the_code_digest_ignores_comments_and_docstrings_but_not_code():
+    from decloco.reporting.episode_cache import _normalised
+
+    plain = "def f(x):\n    return x + 1\n"
+    assert _normalised(plain) == _normalised('def f(x):\n    """Add one."""\n    # why\n    return x + 1  # note\n')
+    assert _normalised(plain) != _normalised("def f(x):\n    return x + 2\n")
 
 
 def test_report_numbers_are_the_runs_re_run(run_cli, study_dir, tmp_path):

@@ -311,6 +311,45 @@ def pool_comparisons(study: Study) -> list[PoolComparison]:
     return comparisons
 
 
+@dataclass(frozen=True)
+class InputComparison:
+    """A kind that knows its body (its registry entry ``adds`` something) against a paper kind
+    trained on the same pool: held-out median dx, difference of seed means."""
+
+    group: str
+    controller: str
+    adds: str
+    baseline: str
+    difference: Interval
+    verdict: str  # 'carries better' | 'does not carry better' | 'undecided'
+
+
+def body_aware_groups(study: Study) -> list[Group]:
+    """The transfer groups whose controller kind adds something to DecLoco (README, "Controllers")."""
+    return [group for group in study.transfer_groups
+            if CONTROLLERS.get(group.runs[0].run.controller_name) is not None
+            and CONTROLLERS[group.runs[0].run.controller_name].adds]
+
+
+def input_comparisons(study: Study) -> list[InputComparison]:
+    """Each body-aware group against every paper kind's group (DecLoco, SCN-0, ...) trained on the
+    same pool: the 95 % bootstrap interval over seeds of the difference of held-out medians."""
+    comparisons = []
+    for group in body_aware_groups(study):
+        pool = group.runs[0].run.best.training_bodies
+        name = group.runs[0].run.controller_name
+        for other in study.transfer_groups:
+            kind = CONTROLLERS.get(other.runs[0].run.controller_name)
+            if kind is None or kind.adds or other.runs[0].run.best.training_bodies != pool:
+                continue
+            difference = bootstrap_difference(_seed_held_out(group), _seed_held_out(other))
+            verdict = decide([difference], 0.0)
+            verdict = verdict.replace("does not hold", "does not carry better").replace("holds", "carries better")
+            comparisons.append(InputComparison(group.name, name, CONTROLLERS[name].adds, other.name, difference,
+                                               verdict))
+    return comparisons
+
+
 def _seed_held_out(group: Group) -> list[float]:
     return [result.held_out_median for result in group.runs]
 

@@ -8,20 +8,20 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from decloco.bodies import TEST_BODIES, role
 from decloco.reporting.evaluation import TRANSFER_THRESHOLDS_M
+from decloco.reporting.statistics import RATIO_MIN_TRAINING_M
+from decloco.controllers import CONTROLLERS
 from decloco.reporting.claims import (
-    GENERALIST, GENERALIST_RATIO, GENERALIST_SHARE, GENERALIST_SHARE_M, GOAL_DISTANCE_M, GOAL_RATIO, SIX, STRETCH_OF_SPECIALIST,
+    GENERALIST, body_aware_groups, input_comparisons, GENERALIST_RATIO, GENERALIST_SHARE, GENERALIST_SHARE_M, GOAL_DISTANCE_M, GOAL_RATIO, SIX, STRETCH_OF_SPECIALIST,
     generalist_check, goal_check, number, paper_claims, percent, pool_comparisons, seed_means, specialist_gaps,
     train_test, transfer_rows,
 )
 
-if TYPE_CHECKING:
-    from decloco.reporting.study import Study
+from decloco.reporting.results import Study
 
 
 def document(study: Study, figure_paths: list[Path], manifest_name: str) -> list[str]:
@@ -39,6 +39,7 @@ def document(study: Study, figure_paths: list[Path], manifest_name: str) -> list
     lines += _bodies_section(study)
     lines += _train_test_section(study)
     lines += _transfer_section(study)
+    lines += _inputs_section(study)
     lines += _specialist_section(study)
     lines += _ablation_section(study)
     lines += _fitness_study_section(study)
@@ -76,7 +77,8 @@ def _goal_section(study: Study) -> list[str]:
             lines.append(_row(other.name, *(f"{result.displacement_x[body]:+.2f}" if body in result.displacement_x
                                             else "" for body in SIX),
                               percent(result.ratio), "met" if result.met else "not met"))
-        lines.append("")
+        lines += ["", f"n/a: no ratio where the training bodies' mean dx is below {RATIO_MIN_TRAINING_M:g} m "
+                  "(a ratio over a run that barely moves on its own bodies is noise, or its sign flipped).", ""]
     return lines
 
 
@@ -127,7 +129,7 @@ def _train_test_section(study: Study) -> list[str]:
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for group in study.role("shipped") + study.role("baseline"):
         stats = train_test(group)
-        ratio = percent(stats.ratio) if stats.train_dx > 0 else "n/a (train dx ≤ 0)"
+        ratio = percent(stats.ratio) if math.isfinite(stats.ratio) else f"n/a (train dx < {RATIO_MIN_TRAINING_M:g} m)"
         lines.append(f"| {group.name} | {len(group.runs)} | {stats.train_dx:+.3f} | {stats.test_dx:+.3f} | "
                      f"{ratio} | {number(stats.d_dx)} | {number(stats.delta_dx)} | "
                      f"{number(stats.d_f)} | {number(stats.delta_f)} |")
@@ -148,16 +150,21 @@ def _transfer_section(study: Study) -> list[str]:
              f"median over {study.transfer_repeats} micro-perturbed episodes per body), and on the test bodies "
              f"babyb and gecko ({study.repeats} episodes). Held-out: the median over those bodies of each body's "
              f"median dx (m); ≥ {low:g} m, ≥ {high:g} m: the share of bodies reaching it; training: the same median "
-             "over the bodies the run was measured on in training; held-out / training: their ratio. Each value is "
-             "the mean over the group's seeds, with its 95 % bootstrap interval over seeds.", "",
+             "over the bodies the run was measured on in training; held-out / training: their ratio; |xy|: the "
+             "same median of the planar distance (Revolve2's usual measure, any direction); moves, forward: the "
+             f"share of held-out bodies whose median |xy| reaches {low:g} m and whose median dx is above 0. Each "
+             "value is the mean over the group's seeds, with its 95 % bootstrap interval over seeds.", "",
              _row("group", "controller", "pool (bodies)", "seeds", "held-out", f"≥ {low:g} m", f"≥ {high:g} m",
-                  "training", "held-out / training", *TEST_BODIES),
-             "|---|---|---|---:|---:|---:|---:|---:|---:|" + "---:|" * len(TEST_BODIES)]
+                  "training", "held-out / training", *TEST_BODIES, "held-out \\|xy\\|", "moves, forward",
+                  *(f"{body} \\|xy\\|" for body in TEST_BODIES)),
+             "|---|---|---|---:|---:|---:|---:|---:|---:|" + "---:|" * (2 * len(TEST_BODIES) + 2)]
     for row in rows:
         lines.append(_row(row.group, row.controller, f"{row.pool} ({row.pool_size})", str(row.seeds),
                           _cell(row.held_out), _cell(row.share_low, ".0%"), _cell(row.share_high, ".0%"),
-                          _cell(row.training), _cell(row.ratio, ".0%"), *(_cell(row.test[body]) for body in TEST_BODIES)))
-    lines += ["", "One seed: a value without an interval; n/a: a ratio over a training median at or below 0.", ""]
+                          _cell(row.training), _cell(row.ratio, ".0%"), *(_cell(row.test[body]) for body in TEST_BODIES),
+                          _cell(row.held_out_xy), _cell(row.share_forward, ".0%"),
+                          *(_cell(row.test_xy[body]) for body in TEST_BODIES)))
+    lines += ["", f"One seed: a value without an interval; n/a: a ratio over a training median below {RATIO_MIN_TRAINING_M:g} m.", ""]
     comparisons = pool_comparisons(study)
     if comparisons:
         lines += ["Which pool transfers best: each generalist group's held-out median dx against the shipped group "
@@ -170,6 +177,35 @@ def _transfer_section(study: Study) -> list[str]:
     if check is not None:
         lines += _generalist_lines(check)
     return lines
+
+
+def _inputs_section(study: Study) -> list[str]:
+    """The kinds that know their body beside the paper's, each on its pool: the issue's goal
+    and the comparison with the paper kinds trained on the same bodies."""
+    groups = body_aware_groups(study)
+    if not groups:
+        return []
+    low = TRANSFER_THRESHOLDS_M[0]
+    rows = {row.group: row for row in transfer_rows(study)}
+    lines = ["## Which inputs let a shared controller carry to new bodies", "",
+             "Controllers that know their body (README, \"Controllers\") against the paper's, on the held-out "
+             f"bodies of the transfer table. Goal: a seed mean of at least {GENERALIST_SHARE:.0%} of held-out bodies "
+             f"with a median dx of {low:g} m or more, and {GOAL_DISTANCE_M:g} m or more on babyb and on gecko. "
+             "A kind carries better than a paper kind trained on the same pool when the 95 % bootstrap interval "
+             "over seeds of the difference of held-out medians lies above 0.", "",
+             _row("group", "controller", "adds", "seeds", "held-out", f"≥ {low:g} m", "moves, forward",
+                  *TEST_BODIES, "goal"), "|---|---|---|---:|---:|---:|---:|" + "---:|" * (len(TEST_BODIES) + 1)]
+    for group in groups:
+        row = rows[group.name]
+        met = (row.share_low.value >= GENERALIST_SHARE
+               and all(row.test[body].value >= GOAL_DISTANCE_M for body in TEST_BODIES))
+        lines.append(_row(group.name, row.controller, CONTROLLERS[row.controller].adds, str(row.seeds),
+                          _cell(row.held_out), _cell(row.share_low, ".0%"), _cell(row.share_forward, ".0%"),
+                          *(_cell(row.test[body]) for body in TEST_BODIES), "met" if met else "not met"))
+    lines.append("")
+    comparisons = input_comparisons(study)
+    lines += [f"- {c.group} − {c.baseline}: {c.difference.text('+.3f', ' m')}: **{c.verdict}**." for c in comparisons]
+    return lines + [""] if comparisons else lines
 
 
 def _generalist_lines(check) -> list[str]:
@@ -269,8 +305,8 @@ def _compute_section(study: Study) -> list[str]:
              "generations.csv and the final selection's candidates, each on the measured training bodies; "
              "wall time is the training's own (generations.csv), not counting this report. A run listed "
              "in several groups counts once.", "",
-             "| run | generations | training episodes | checks | physics steps | wall time |",
-             "|---|---:|---:|---:|---:|---:|"]
+             "| run | physics | generations | training episodes | checks | physics steps | wall time |",
+             "|---|---|---:|---:|---:|---:|---:|"]
     totals, seen = np.zeros(4), set()
     for group in study.groups:
         for result in group.runs:
@@ -278,12 +314,12 @@ def _compute_section(study: Study) -> list[str]:
                 continue
             seen.add(result.run.path.resolve())
             episodes, checks = result.compute()
-            steps = (episodes + checks) * result.run.best.simulation.steps
+            steps = result.physics_steps
             wall = float(np.nansum(result.run.generations.get("wall_seconds", np.zeros(1))))
             totals += (episodes, checks, steps, wall)
-            lines.append(f"| {result.run.name} | {len(result.run.generations['generation'])} | {episodes:,} | "
+            lines.append(f"| {result.run.name} | {result.physics} | {len(result.run.generations['generation'])} | {episodes:,} | "
                          f"{checks:,} | {steps:,} | {_hours(wall)} |")
-    lines += [f"| **total** | | {int(totals[0]):,} | {int(totals[1]):,} | {int(totals[2]):,} | {_hours(totals[3])} |", ""]
+    lines += [f"| **total** | | | {int(totals[0]):,} | {int(totals[1]):,} | {int(totals[2]):,} | {_hours(totals[3])} |", ""]
     return lines
 
 
