@@ -284,3 +284,6 @@ def test_readme_lists_every_kind_and_nothing_else():
     for line in readme.splitlines():
         if "decloco|scn0" in line:
             assert listed in line, f"README lists controllers by hand: {line.strip()}"
+    row = next(line for line in (ROOT / "docs" / "run-directory.md").read_text().splitlines()
+               if line.startswith("| run | `controller` |"))
+    assert all(f"`{name}`" in row for name in controller_names()), "docs/run-directory.md misses a kind"

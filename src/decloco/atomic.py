@@ -54,6 +54,10 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
         os.chmod(temporary, 0o666 & ~umask)  # mkstemp makes files private; give the usual mode
         output_target(path)  # still a regular file or absent: nothing swapped in meanwhile
         os.replace(temporary, target)
+    except OSError as error:  # a full disk (ENOSPC), a quota, an I/O error: the old file stays whole
+        Path(temporary).unlink(missing_ok=True)
+        raise UserError(f"{path}: cannot write ({error.strerror or error}); the previous file, if any, "
+                        "is unchanged") from None
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise

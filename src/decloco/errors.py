@@ -3,3 +3,8 @@
 
 class UserError(Exception):
     """A problem in what the user gave us (a body file, a setting, a run directory)."""
+
+
+class RunStopped(UserError):
+    """A training run stopped by a fault it cannot go past (a full disk, a dead Ray actor); the
+    message names the fault and says how to resume, so nothing else needs saying."""

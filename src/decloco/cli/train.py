@@ -194,6 +194,6 @@ class ProgressDisplay(Observer):
                 return
             self.console.print(f"done in {_clock(time.perf_counter() - self.started_at)}: best solution in "
                                f"{info.path / 'best.json'}", highlight=False, soft_wrap=True)
-        else:
+        elif not info.resume_told:  # a RunStopped's one line already says it
             Console(stderr=True).print(f"stopped; continue with: decloco train --resume {info.path}",
                                        highlight=False, soft_wrap=True)

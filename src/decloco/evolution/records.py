@@ -108,6 +108,7 @@ class RunInfo:
     total: int
     where: str  # where the episodes run, in words
     engine_threads: int | None  # threads per engine (None when actors pick their own)
+    resume_told: bool = False  # set when the run stopped with a RunStopped that says how to resume
 
 
 class Observer:

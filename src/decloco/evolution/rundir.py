@@ -39,7 +39,7 @@ from pathlib import Path
 
 from decloco.atomic import atomic_write_bytes, atomic_write_text
 from decloco.controllers import write_params
-from decloco.errors import UserError
+from decloco.errors import RunStopped, UserError
 from decloco.evolution.config import Config, config_from_dict
 from decloco.evolution.records import LOGGED_TERMS, GenerationStats, Observer, PerturbedMeasure, RunInfo, Selection, Solution
 
@@ -143,16 +143,27 @@ class RunDirectory(Observer):
             self.checkpoint(0, self._pickled_state())
 
     def generation(self, stats: GenerationStats) -> None:
-        self.record(stats)
-        state = self._pickled_state()
-        if stats.generation % self.config.run.checkpoint_every == 0 or stats.generation == self.config.run.generations:
-            self.checkpoint(stats.generation, state)
-        else:
-            self._pending = (stats.generation, state)
+        try:
+            self.record(stats)
+            state = self._pickled_state()
+            if stats.generation % self.config.run.checkpoint_every == 0 or stats.generation == self.config.run.generations:
+                self.checkpoint(stats.generation, state)
+            else:
+                self._pending = (stats.generation, state)
+        except UserError as error:  # cannot write (a full disk): stop here, resumable from the last checkpoint
+            self._pending = None
+            raise RunStopped(self._stopped(error)) from None
 
     def finished(self, info: RunInfo, completed: bool) -> None:
         if self._pending is not None and self._pending[0] > (self.checkpointed or 0):
-            self.checkpoint(*self._pending)
+            try:
+                self.checkpoint(*self._pending)
+            except UserError as error:
+                raise RunStopped(self._stopped(error)) from None
+
+    def _stopped(self, error: UserError) -> str:
+        return (f"{error}: the run stopped; {self.path} holds every generation up to its checkpoint "
+                f"({self.checkpointed or 0}); make room, then decloco train --resume {self.path}")
 
     def _pickled_state(self) -> bytes:
         if self._state is None:
@@ -208,11 +219,14 @@ class RunDirectory(Observer):
     def record(self, stats: GenerationStats) -> None:
         """Write one finished generation: its CSV row (on disk before returning), the best files."""
         row = csv_row(stats, self.body_names, self.config.run.bodies_per_generation or None)
+        try:
+            with open(self.path / CSV_FILE, "a", newline="") as stream:
+                csv.writer(stream).writerow(row)
+                stream.flush()
+                os.fsync(stream.fileno())
+        except OSError as error:  # half a row may be on disk: a resume cuts the CSV back to the checkpoint's
+            raise UserError(f"{self.path / CSV_FILE}: cannot write ({error.strerror or error})") from None
         self.rows.append(row)
-        with open(self.path / CSV_FILE, "a", newline="") as stream:
-            csv.writer(stream).writerow(row)
-            stream.flush()
-            os.fsync(stream.fileno())
         if stats.new_best is not None:
             self.write_best(BEST_FILE, stats.new_best, kind="best ever")
             self.write_best(BEST_SAMPLE_FILE, stats.new_best, kind="best ever")

@@ -13,7 +13,7 @@ import contextlib
 import pickle
 from pathlib import Path
 
-from decloco.errors import UserError
+from decloco.errors import RunStopped, UserError
 from decloco.evolution.cluster import cluster_address, ray_session
 from decloco.evolution.config import Config, config_from_dict
 from decloco.evolution.rundir import RunDirectory
@@ -81,8 +81,12 @@ def resume(path: str | Path, *, generations: int | None = None, threads: int | N
         except Exception as error:
             raise UserError(f"{run.path / 'checkpoint.pkl'}: corrupt checkpoint, cannot resume "
                             f"({type(error).__name__})") from None
-        run.set_config(config)
-        run.rewind(training.best, training.generation)
+        try:
+            run.set_config(config)
+            run.rewind(training.best, training.generation)
+        except UserError as error:  # cannot write (a full disk): every file is still the checkpoint's or whole
+            raise RunStopped(f"{error}: nothing of the run was lost; make room, then decloco train --resume "
+                             f"{run.path}") from None
         _drive(run, training, where, observers)
     return run.path
 
@@ -109,12 +113,38 @@ def _drive(run: RunDirectory, training: Training, where: str, observers: tuple[O
         observer.started(info)
     completed = False
     try:
-        training.run(info.total, on_generation)
+        try:
+            training.run(info.total, on_generation)
+        except Exception as error:
+            if not _is_dead_actor(error):
+                raise
+            raise RunStopped(
+                f"a Ray actor died during generation {training.generation + 1} ({type(error).__name__}: "
+                f"{_first_line(error)}): the run stopped; {run.path} holds every generation up to its checkpoint "
+                f"({run.checkpointed or 0}); continue with decloco train --resume {run.path}") from None
         if not run.has_selection(training.generation):  # also when a stop came between the last generation and this
             selection = training.select()
             for observer in everyone:
                 observer.selected(selection)
         completed = True
+    except RunStopped:
+        info.resume_told = True
+        raise
     finally:
         for observer in everyone:
             observer.finished(info, completed)
+
+
+def _is_dead_actor(error: BaseException) -> bool:
+    """Ray's word that an actor is gone (killed, out of memory, its node lost): RayActorError and
+    its subclasses (ActorDiedError, ActorUnavailableError), without importing Ray for a run that
+    has none. The run stops rather than re-creating the actor: EvoTorch 0.6.1 keeps its actors for
+    the whole run, and an actor that died once (a node out of memory) usually dies again."""
+    return any(cls.__module__.startswith("ray.") and cls.__name__ in ("RayActorError", "ActorDiedError",
+                                                                      "ActorUnavailableError")
+               for cls in type(error).__mro__)
+
+
+def _first_line(error: BaseException) -> str:
+    text = str(error).strip().splitlines()
+    return text[0][:200] if text else "no message"

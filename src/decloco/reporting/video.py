@@ -185,7 +185,13 @@ def _write_atomically(output: Path, frames: Iterator[np.ndarray], fps: float, si
     """Encode into a temporary file beside ``output``, then rename: never half a video."""
     with atomic_output(output) as temporary:
         if output.suffix.lower() == ".gif":
-            iio.imwrite(str(temporary), np.stack(list(frames)), extension=".gif", duration=1000.0 / fps, loop=0)
+            # Encoded in memory, then written in one go: a full disk is then one OSError here, not a
+            # flush failing again when Pillow's file object is collected at exit.
+            data = iio.imwrite("<bytes>", np.stack(list(frames)), extension=".gif", duration=1000.0 / fps, loop=0)
+            with open(temporary, "wb") as stream:
+                stream.write(data)
+                stream.flush()
+                os.fsync(stream.fileno())
         else:
             writer = imageio_ffmpeg.write_frames(
                 str(temporary), size, fps=fps, codec="libx264", pix_fmt_in="rgb24", pix_fmt_out="yuv420p",

@@ -1,0 +1,256 @@
+"""Faults of long runs (docs/run-directory.md, "Faults"): a full disk and a dying Ray actor stop
+a run with one line and lose nothing; the run resumes exactly once the fault is gone.
+
+The full-disk tests run on a real small filesystem (a 2 MiB tmpfs the test mounts, as root) and,
+everywhere, with ENOSPC injected at the write itself.
+"""
+
+from __future__ import annotations
+
+import csv
+import errno
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from decloco.evolution.rundir import read_checkpoint
+
+DECLOCO = [str(Path(sys.executable).with_name("decloco"))]
+pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit.script` is deprecated:DeprecationWarning")
+SMOKE3 = "[run]\ngenerations = 3\nread_best_at = 2\n"
+
+
+def rows(run: Path) -> list[list[str]]:
+    with open(run / "generations.csv", newline="") as stream:
+        return [row[:-2] for row in csv.reader(stream)]  # without wall time and floor episodes
+
+
+def comparable(run: Path, name: str) -> dict:
+    document = json.loads((run / name).read_text())
+    document["config"]["run"].pop("threads", None)  # where the episodes ran, never what they gave
+    document["config"]["run"].pop("actors", None)
+    return document
+
+
+@pytest.fixture(scope="module")
+def smoke3(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("config") / "smoke3.toml"
+    path.write_text(SMOKE3)
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory, smoke3) -> Path:
+    """The 3-generation smoke run that nothing disturbed."""
+    out = tmp_path_factory.mktemp("runs") / "reference"
+    done = subprocess.run([*DECLOCO, "train", "--preset", "smoke", "--config", str(smoke3), "--threads", "1",
+                           "--out", str(out)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 2 MiB tmpfs mounted for the test (root only), unmounted afterwards."""
+    if os.geteuid() != 0:
+        pytest.skip("mounting a tmpfs needs root; the injected-ENOSPC tests cover this machine")
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(disk)], capture_output=True)
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.decode().strip()}")
+    yield disk
+    subprocess.run(["umount", "-l", str(disk)], check=False)
+
+
+def fill(disk: Path) -> Path:
+    """Fill ``disk`` to the last byte (unbuffered writes, smaller and smaller); returns the filler
+    file (delete it to make room)."""
+    filler = disk / "filler"
+    descriptor = os.open(filler, os.O_WRONLY | os.O_CREAT | os.O_TRUNC)
+    try:
+        for size in (65536, 4096, 512, 64, 8, 1):
+            while True:
+                try:
+                    os.write(descriptor, b"\0" * size)
+                except OSError as error:
+                    assert error.errno == errno.ENOSPC
+                    break
+    finally:
+        os.close(descriptor)
+    return filler
+
+
+def test_a_disk_that_fills_mid_run_stops_it_in_one_line_and_it_resumes_exactly(small_disk, tmp_path):
+    """The disk fills while generation 2 runs: one line, the generation-1 checkpoint whole, and
+    once there is room a resume equal to a run nothing disturbed."""
+    config = tmp_path / "slow.toml"
+    config.write_text(SMOKE3 + "[simulation]\nseconds = 2.0\n")  # generations long enough to fill the disk in one
+    undisturbed = tmp_path / "undisturbed"
+    done = subprocess.run([*DECLOCO, "train", "--preset", "smoke", "--config", str(config), "--threads", "1",
+                           "--out", str(undisturbed)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    run = small_disk / "run"
+    process = subprocess.Popen([*DECLOCO, "train", "--preset", "smoke", "--config", str(config), "--threads", "1",
+                                "--out", str(run)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline:
+        try:
+            if read_checkpoint(run / "checkpoint.pkl").generation == 1:
+                break
+        except Exception:  # not written yet, or being replaced
+            pass
+        time.sleep(0.05)
+    filler = fill(small_disk)
+    _, stderr = process.communicate(timeout=300)
+    lines = stderr.strip().splitlines()
+    assert process.returncode == 1 and len(lines) == 1, stderr
+    assert "No space left on device" in lines[0] and f"--resume {run}" in lines[0], stderr
+    assert read_checkpoint(run / "checkpoint.pkl").generation == 1  # the last checkpoint is whole
+    assert not [path for path in run.iterdir() if path.name.startswith(".") and path.name != ".lock"]  # no temporaries
+    full = subprocess.run([*DECLOCO, "train", "--resume", str(run)], capture_output=True, text=True)
+    assert full.returncode == 1 and len(full.stderr.strip().splitlines()) == 1 and "--resume" in full.stderr
+    filler.unlink()
+    again = subprocess.run([*DECLOCO, "train", "--resume", str(run), "--threads", "1"], capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr
+    assert rows(run) == rows(undisturbed)
+    for name in ("best.json", "best_sample.json", "center.json", "best_gen2.json"):
+        assert comparable(run, name) == comparable(undisturbed, name)
+
+
+def test_a_full_disk_leaves_reports_figures_and_videos_as_they_were(small_disk, reference, tmp_path):
+    (small_disk / "figures").mkdir()
+    old = small_disk / "results.md"
+    old.write_text("the previous report\n")
+    filler = fill(small_disk)
+    study = tmp_path / "study.toml"
+    study.write_text(f'title = "t"\nmachine = "m"\ngoal = "g"\nrepeats = 2\n[[group]]\nname = "g"\n'
+                     f'role = "shipped"\nlabel = "g"\nruns = ["{reference}"]\n')
+    for command in (["plot", str(reference), "--out", str(small_disk / "figures")],
+                    ["render", str(reference / "best.json"), "--body", "spider", "--seconds", "0.2",
+                     "-o", str(small_disk / "gait.gif")],
+                    ["report", str(study), "--out", str(old), "--models", str(tmp_path / "models"), "--no-cache"]):
+        done = subprocess.run([*DECLOCO, *command], capture_output=True, text=True,
+                              env={**os.environ, "MUJOCO_GL": "egl"})
+        lines = done.stderr.strip().splitlines()
+        assert done.returncode == 1 and len(lines) == 1 and "No space left on device" in lines[0], \
+            (command[0], done.stderr[-2000:])
+    assert old.read_text() == "the previous report\n"
+    # no figure, video or temporary file (at most an empty folder)
+    assert sorted(path.name for path in small_disk.iterdir()) in (["figures", "filler", "results", "results.md"],
+                                                                   ["figures", "filler", "results.md"])
+    assert not [path for folder in ("figures", "results") for path in (small_disk / folder).rglob("*")
+                if path.is_file()]
+    filler.unlink()
+
+
+def test_enospc_at_a_checkpoint_stops_the_run_in_one_line_and_it_resumes_exactly(tmp_path, smoke3, reference,
+                                                                                 run_cli, monkeypatch):
+    """ENOSPC injected at the fsync of the generation-2 checkpoint (no root needed)."""
+    real_fsync, seen = os.fsync, []
+
+    def fsync(fd):
+        name = os.readlink(f"/proc/self/fd/{fd}")
+        if ".checkpoint.pkl." in name:
+            seen.append(name)
+            if len(seen) == 3:  # generations 0 and 1 checkpoint; generation 2's disk is full
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real_fsync(fd)
+
+    run = tmp_path / "run"
+    monkeypatch.setattr(os, "fsync", fsync)
+    code, _, stderr = run_cli("train", "--preset", "smoke", "--config", str(smoke3), "--threads", "1",
+                              "--out", str(run))
+    monkeypatch.undo()
+    lines = stderr.strip().splitlines()
+    assert code == 1 and len(lines) == 1 and "No space left on device" in lines[0] and "--resume" in lines[0]
+    assert read_checkpoint(run / "checkpoint.pkl").generation == 1
+    code, _, stderr = run_cli("train", "--resume", str(run), "--threads", "1")
+    assert code == 0, stderr
+    assert rows(run) == rows(reference)
+    assert comparable(run, "best.json") == comparable(reference, "best.json")
+
+
+def test_enospc_at_a_report_leaves_the_previous_one_whole(tmp_path, monkeypatch, reference, run_cli):
+    out = tmp_path / "results.md"
+    out.write_text("the previous report\n")
+    study = tmp_path / "study.toml"
+    study.write_text(f'title = "t"\nmachine = "m"\ngoal = "g"\nrepeats = 2\n[[group]]\nname = "g"\n'
+                     f'role = "shipped"\nlabel = "g"\nruns = ["{reference}"]\n')
+
+    def no_space(fd):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(os, "fsync", no_space)
+    code, _, stderr = run_cli("report", str(study), "--out", str(out), "--models", str(tmp_path / "models"),
+                              "--no-cache")
+    monkeypatch.undo()
+    assert code == 1 and "No space left on device" in stderr and len(stderr.strip().splitlines()) == 1
+    assert out.read_text() == "the previous report\n"
+    assert [path.name for path in tmp_path.iterdir() if path.name.startswith(".")] == []
+
+
+# --- a Ray actor dies ------------------------------------------------------------------------------
+
+
+def _actor_pids() -> list[int]:
+    found = subprocess.run(["pgrep", "-f", "ray::EvaluationActor"], capture_output=True, text=True).stdout.split()
+    return [int(pid) for pid in found]
+
+
+@pytest.mark.parametrize("joined", [False, True], ids=["own-cluster", "joined-cluster"])
+def test_a_ray_actor_killed_mid_run_stops_it_in_one_line_and_it_resumes_exactly(tmp_path, smoke3, reference, joined):
+    """kill -9 of one evaluation actor during generation 2 (of a run that starts its own local
+    cluster, and of one that joins a head started beforehand): one line naming the dead actor,
+    the checkpoint of the last finished generation whole, and a resume equal to an undisturbed run."""
+    config = tmp_path / "slow.toml"
+    config.write_text(SMOKE3 + "popsize = 8\n[simulation]\nseconds = 3.0\n")  # long enough to kill mid-generation
+    undisturbed = tmp_path / "undisturbed"
+    done = subprocess.run([*DECLOCO, "train", "--preset", "smoke", "--config", str(config), "--threads", "1",
+                           "--out", str(undisturbed)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    env = dict(os.environ)
+    extra = []
+    head = None
+    if joined:
+        port = 6390 + os.getpid() % 50
+        head = subprocess.run([str(Path(sys.executable).with_name("ray")), "start", "--head", f"--port={port}",
+                               "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats"],
+                              capture_output=True, text=True, env=env)
+        assert head.returncode == 0, head.stderr
+        extra = ["--ray-address", f"127.0.0.1:{port}"]
+    try:
+        run = tmp_path / "run"
+        process = subprocess.Popen([*DECLOCO, "train", "--preset", "smoke", "--config", str(config), "--actors", "2",
+                                    *extra, "--out", str(run)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                   text=True, env=env)
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline:  # until generation 1 is checkpointed
+            try:
+                if read_checkpoint(run / "checkpoint.pkl").generation == 1:
+                    break
+            except Exception:  # not written yet, or being replaced
+                pass
+            time.sleep(0.05)
+        time.sleep(1.0)  # well inside generation 2
+        pids = _actor_pids()
+        assert pids, "no evaluation actor found"
+        os.kill(pids[0], 9)
+        _, stderr = process.communicate(timeout=300)
+        lines = stderr.strip().splitlines()
+        assert process.returncode == 1, stderr[-3000:]
+        assert len(lines) == 1 and "Ray actor" in lines[0] and "--resume" in lines[0], stderr[-3000:]
+        assert read_checkpoint(run / "checkpoint.pkl").generation == 1
+        resumed = subprocess.run([*DECLOCO, "train", "--resume", str(run), *extra], capture_output=True, text=True,
+                                 env=env)
+        assert resumed.returncode == 0, resumed.stderr[-3000:]
+        assert rows(run) == rows(undisturbed)
+        assert comparable(run, "best.json") == comparable(undisturbed, "best.json")
+    finally:
+        if head is not None:
+            subprocess.run([str(Path(sys.executable).with_name("ray")), "stop", "--force"], capture_output=True)
