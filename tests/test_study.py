@@ -360,3 +360,24 @@ def test_a_selected_model_reproduces_its_perturbed_record_and_a_changed_one_does
     document["params"][0] += 0.05
     (tmp_path / "nudged.json").write_text(json.dumps(document))
     assert not reproduces_its_record(tmp_path / "nudged.json")
+
+
+def test_an_evaluations_cache_key_is_the_same_in_every_process():
+    """The key is a pure function of the evaluation, the code and the machine: a process that
+    has imported torch (and so numpy's BLAS) or not, and any memory layout, gives the same key."""
+    import subprocess
+    import sys
+
+    script = ("import sys\n"
+              "if sys.argv[1] == 'torch':\n    import torch\n"
+              "from decloco.controllers import make_controller, random_params\n"
+              "from decloco.fitness import FitnessConfig\n"
+              "from decloco.reporting.episode_cache import EpisodeCache, code_digest\n"
+              "from decloco.reporting.evaluation import _noise_inputs, _simulate\n"
+              "from decloco.simulation import SimulationConfig\n"
+              "c = make_controller('mlp4')\n"
+              "print(EpisodeCache.key(c, random_params(c, 1, 0), SimulationConfig(), FitnessConfig(), repeats=2, "
+              "noise=None, perturb=1e-4, seed=0, code=code_digest(c, _simulate, _noise_inputs)))\n")
+    keys = {subprocess.run([sys.executable, "-c", script, mode], capture_output=True, text=True, check=True).stdout
+            for mode in ("plain", "torch", "plain")}
+    assert len(keys) == 1

@@ -29,6 +29,7 @@ rewritten. ``hits`` and ``misses`` count the bodies read and simulated.
 from __future__ import annotations
 
 import ast
+import dataclasses
 import functools
 import hashlib
 import importlib
@@ -78,11 +79,14 @@ def _module_digest(name: str) -> str:
     return hashlib.sha256(_normalised(Path(module.__file__).read_text()).encode()).hexdigest()
 
 
-def _object_source(thing) -> str:
+def _object_source(thing) -> str | None:
+    """The normalised source of a function, or None where there is none to read (a builtin, or
+    a dataclass's generated __init__ and __eq__, which its fields already describe). Never a
+    repr: a code object's repr holds its address, which differs from process to process."""
     try:
         return _normalised(inspect.getsource(thing))
-    except (OSError, TypeError):  # no source to read (a builtin, a class made at run time)
-        return repr(getattr(thing, "__code__", thing))
+    except (OSError, TypeError):
+        return None
 
 
 def code_digest(controller, *functions) -> str:
@@ -95,10 +99,16 @@ def code_digest(controller, *functions) -> str:
             continue
         for attribute, value in sorted(vars(cls).items()):
             if callable(value) or isinstance(value, (property, staticmethod, classmethod)):
-                parts.append(f"{cls.__qualname__}.{attribute}:{_object_source(getattr(value, 'fget', value))}")
+                source = _object_source(getattr(value, "fget", value))
+                if source is not None:
+                    parts.append(f"{cls.__qualname__}.{attribute}:{source}")
             elif not attribute.startswith("__"):
                 parts.append(f"{cls.__qualname__}.{attribute}={value!r}")
-    parts += [_object_source(function) for function in functions]
+        fields = getattr(cls, "__dataclass_fields__", {})
+        parts += [f"{cls.__qualname__} field {name}: "
+                  f"{'required' if field.default is dataclasses.MISSING else repr(field.default)}"
+                  for name, field in sorted(fields.items())]
+    parts += [_object_source(function) or repr(function) for function in functions]
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()
 
 
@@ -108,8 +118,10 @@ def machine() -> dict:
     from numpy._core._multiarray_umath import __cpu_features__
     from threadpoolctl import threadpool_info
 
+    np.ones((2, 2)) @ np.ones((2, 2))  # numpy loads its BLAS on first use: it must be listed either way
     blas = sorted(f"{info.get('internal_api')} {info.get('version')} {info.get('architecture')}"
-                  for info in threadpool_info() if info.get("user_api") == "blas")
+                  for info in threadpool_info() if info.get("user_api") == "blas"
+                  and "numpy" in str(info.get("filepath", "")))  # numpy's own, not torch's
     return {"numpy": np.__version__, "cpu": sorted(name for name, on in __cpu_features__.items() if on),
             "blas": blas}
 
