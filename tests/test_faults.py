@@ -68,6 +68,18 @@ def small_disk(tmp_path):
     subprocess.run(["umount", "-l", str(disk)], check=False)
 
 
+def wait_for_checkpoint(run: Path, generation: int, timeout: float = 300.0) -> None:
+    """Return once ``run``'s checkpoint holds ``generation`` (or after ``timeout`` seconds)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            if read_checkpoint(run / "checkpoint.pkl").generation == generation:
+                return
+        except Exception:  # not written yet, or being replaced
+            pass
+        time.sleep(0.05)
+
+
 def fill(disk: Path) -> Path:
     """Fill ``disk`` to the last byte (unbuffered writes, smaller and smaller); returns the filler
     file (delete it to make room)."""
@@ -98,14 +110,7 @@ def test_a_disk_that_fills_mid_run_stops_it_in_one_line_and_it_resumes_exactly(s
     run = small_disk / "run"
     process = subprocess.Popen([*DECLOCO, "train", "--preset", "smoke", "--config", str(config), "--threads", "1",
                                 "--out", str(run)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 300
-    while time.monotonic() < deadline:
-        try:
-            if read_checkpoint(run / "checkpoint.pkl").generation == 1:
-                break
-        except Exception:  # not written yet, or being replaced
-            pass
-        time.sleep(0.05)
+    wait_for_checkpoint(run, 1)
     filler = fill(small_disk)
     _, stderr = process.communicate(timeout=300)
     lines = stderr.strip().splitlines()
@@ -229,14 +234,7 @@ def test_a_ray_actor_killed_mid_run_stops_it_in_one_line_and_it_resumes_exactly(
         process = subprocess.Popen([*DECLOCO, "train", "--preset", "smoke", "--config", str(config), "--actors", "2",
                                     *extra, "--out", str(run)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                    text=True, env=env)
-        deadline = time.monotonic() + 300
-        while time.monotonic() < deadline:  # until generation 1 is checkpointed
-            try:
-                if read_checkpoint(run / "checkpoint.pkl").generation == 1:
-                    break
-            except Exception:  # not written yet, or being replaced
-                pass
-            time.sleep(0.05)
+        wait_for_checkpoint(run, 1)
         time.sleep(1.0)  # well inside generation 2
         pids = _actor_pids()
         assert pids, "no evaluation actor found"

@@ -257,8 +257,9 @@ class Engine:
         qvel = slice(1 + model.nq, 1 + model.nq + model.nv)  # state = [time, qpos, qvel, ...]
         dt = model.opt.timestep
         buffers: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        # core_velocity is a view of the state's free-joint velocity: it follows the state in place
         observation = Observation(np.empty((episodes, hinges, STATE_SIZE)), np.empty((episodes, STATE_SIZE)),
-                                  state[:, qvel][:, :6])
+                                  state[:, qvel.start : qvel.start + 6])
         targets = np.empty((episodes, controls, hinges))
         diverged = np.zeros(episodes, dtype=bool)
         states = np.empty((episodes, controls + 1, state.shape[1])) if record_states else None
@@ -275,7 +276,7 @@ class Engine:
                     np.empty((episodes, nstep, model.nsensordata)),
                 )
             control, state_out, sensor_out = buffers[nstep]
-            _observe(sensors, state, core_start, qvel, observation)
+            _observe(sensors, state, core_start, observation)
             action, memory = controller.targets(prepared, memory, observation, step)
             if noise is not None:
                 action = np.clip(action + noise[:, step], -HINGE_RANGE, HINGE_RANGE)
@@ -344,10 +345,11 @@ def _sensors_at(model: mujoco.MjModel, states: np.ndarray) -> np.ndarray:
     return readings
 
 
-def _observe(sensors: np.ndarray, state: np.ndarray, core_start: np.ndarray, qvel: slice, out: Observation) -> None:
+def _observe(sensors: np.ndarray, state: np.ndarray, core_start: np.ndarray, out: Observation) -> None:
     """Fill ``out`` (``Observation``) from the readings and the state (episodes x nstate):
     each moved body's position relative to its episode's core start (episodes x 3) and its
-    quaternion in the paper's [x, y, z, w] order; the core's the same way, and its velocity.
+    quaternion in the paper's [x, y, z, w] order, and the core's the same way (its velocity is a
+    view of ``state``, so nothing is copied for it).
 
     Sensor readings from a rollout step are computed at the start of that step (as in any
     ``mj_step`` loop that reads ``sensordata``), so a control step sees the pose of 1 ms before;
@@ -363,4 +365,3 @@ def _observe(sensors: np.ndarray, state: np.ndarray, core_start: np.ndarray, qve
     np.subtract(sensors[:, 0:3], core_start, out=core_out[:, 0:3])
     core_out[:, 3:6] = state[:, 5:8]  # state = [time, x, y, z, qw, qx, qy, qz, ...]
     core_out[:, 6] = state[:, 4]
-    out.core_velocity[:] = state[:, qvel][:, :6]
