@@ -17,7 +17,7 @@ LAYERS = (
     ("fitness",),
     ("evolution",),
     ("reporting", "benchmark"),
-    ("cli", "__main__"),
+    ("cli", "__main__", "api"),
 )
 
 

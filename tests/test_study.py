@@ -265,6 +265,12 @@ def test_the_code_digest_ignores_comments_and_docstrings_but_not_code():
     plain = "def f(x):\n    return x + 1\n"
     assert _normalised(plain) == _normalised('def f(x):\n    """Add one."""\n    # why\n    return x + 1  # note\n')
     assert _normalised(plain) != _normalised("def f(x):\n    return x + 2\n")
+    # How an object is shown (a notebook's repr of a Body) never makes an episode; its other methods do.
+    body = "class B:\n    def mass(self):\n        return 1\n"
+    shown = body + "    def __repr__(self):\n        return 'B'\n    def _repr_html_(self):\n        return '<b>'\n"
+    assert _normalised(body) == _normalised(shown)
+    assert _normalised(body) != _normalised(body.replace("return 1", "return 2"))
+    assert _normalised(body) != _normalised(body + "    def __eq__(self, other):\n        return True\n")
 
 
 def test_report_numbers_are_the_runs_re_run(run_cli, study_dir, tmp_path):

@@ -1,4 +1,11 @@
-"""Robot bodies: the module tree, the standard bodies, generated bodies, body files and their MuJoCo models."""
+"""Robot bodies: the module tree, the standard bodies, generated bodies, body files and their MuJoCo models.
+
+The package is callable: ``decloco.bodies("train,generated:10:1")`` is ``body_set(...)``, the
+bodies a body set names (docs/bodies.md), as a list of ``Body``.
+"""
+
+import sys
+import types
 
 from decloco.bodies.files import load_body_file, resolve_body
 from decloco.bodies.generator import generate_bodies
@@ -13,3 +20,15 @@ __all__ = [
     "build_model", "build_spec", "export_xml", "generate_bodies", "hinge_layout", "load_body_file", "resolve_body", "role",
     "standard_body", "standard_names",
 ]
+
+
+class _BodiesPackage(types.ModuleType):
+    """This package, callable (the top-level API's ``decloco.bodies``)."""
+
+    def __call__(self, selection: str = "standard", training=TRAIN_BODIES) -> list[Body]:
+        """The bodies ``selection`` names: ``standard``, ``train``, ``test``, ``others``, ``all``,
+        ``generated:N:S``, a folder, names or body files, ``-NAME``; comma-separated."""
+        return body_set(selection, training)
+
+
+sys.modules[__name__].__class__ = _BodiesPackage

@@ -55,6 +55,9 @@ class Body:
     name: str
     root: Module
 
+    def __repr__(self) -> str:  # the tree is ``root``: a notebook shows what ``decloco bodies`` lists
+        return f"Body({self.name!r}: {self.num_hinges} hinges, {self.num_bricks} bricks)"
+
     @cached_property
     def hinge_paths(self) -> tuple[Path, ...]:
         """Face names from the core to each hinge, in canonical hinge order."""

@@ -62,15 +62,24 @@ EPISODE_MODULES = (
 
 
 def _normalised(source: str) -> str:
-    """The syntax tree of ``source`` without docstrings: comments and layout never change it."""
+    """The syntax tree of ``source`` without docstrings and without methods that only describe an
+    object (``__repr__``, ``__str__``, ``_repr_*_``): comments, layout and how a notebook shows
+    a body never change it."""
     tree = ast.parse(textwrap.dedent(source))
     for node in ast.walk(tree):
+        if isinstance(node, ast.ClassDef):
+            node.body = [item for item in node.body if not _describes(item)] or [ast.Pass()]
         body = getattr(node, "body", None)
         if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
                 and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
                 and isinstance(body[0].value.value, str)):
             node.body = body[1:] or [ast.Pass()]
     return ast.dump(tree)
+
+
+def _describes(item: ast.stmt) -> bool:
+    return isinstance(item, ast.FunctionDef) and (item.name in ("__repr__", "__str__")
+                                                  or (item.name.startswith("_repr_") and item.name.endswith("_")))
 
 
 @functools.lru_cache(maxsize=None)

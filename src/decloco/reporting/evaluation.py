@@ -99,6 +99,14 @@ class Report:
     def solutions(self) -> int:
         return len(self.fitness)
 
+    def __repr__(self) -> str:  # what a notebook shows: each body's median dx [p10, p90], as the table does
+        episodes = f"{self.repeats} episodes per body on {self.simulation.physics}"
+        rows = [f"  {body.name:<16} dx {body.median('displacement_x').mean():+.3f} m "
+                f"[{body.quantile('displacement_x', 0.1).mean():+.3f}, {body.quantile('displacement_x', 0.9).mean():+.3f}]"
+                for body in self.bodies.values()]
+        return "\n".join([f"Report({self.controller.name}, {self.solutions} solution{'s' * (self.solutions > 1)}, "
+                          f"{episodes}; fitness {np.round(self.fitness, 4).tolist()})", *rows])
+
     def group(self, group: str) -> list[BodyReport]:
         return [body for body in self.bodies.values() if body.group == group]
 

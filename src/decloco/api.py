@@ -1,0 +1,132 @@
+"""The Python API at the top: what the commands do, as functions that return the objects they print.
+
+    import decloco
+
+    decloco.bodies("train,generated:10:1")            # [Body, ...]: any body set, as --bodies takes it
+    run = decloco.train("runs/mine", preset="smoke", controller="wave", generations=2)   # a Run
+    model = decloco.load("models/decloco.json")       # a run directory -> Run, a params file -> SavedSolution
+    report = decloco.evaluate(model, "babyb,gecko", repeats=8)   # a Report, as decloco evaluate prints it
+    report.bodies["gecko"].median("displacement_x")    # (solutions,): metres along x
+
+``import decloco`` stays light: these load the engine (and torch, for training) when first called.
+Errors are ``decloco.UserError``: the one line the command line would print.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from decloco.bodies import TRAIN_BODIES, Body, body_set
+from decloco.controllers import Controller, make_controller
+from decloco.errors import UserError
+from decloco.evolution import Config, Observer, load_config
+from decloco.fitness import FitnessConfig
+from decloco.limits import check_episode
+from decloco.reporting.evaluation import Report, evaluate_solutions
+from decloco.reporting.runs import Run, SavedSolution, load_run, load_solution
+from decloco.simulation import SimulationConfig
+from decloco.simulation.perturbation import DEFAULT_SIGMA
+
+Source = str | Path | Run | SavedSolution
+
+
+def load(path: str | Path) -> Run | SavedSolution:
+    """A run directory as a ``Run`` (``.best``: its selected solution; ``.generations``: its
+    log, column -> array), or a params file (``best.json``, ``models/*.json``) as a
+    ``SavedSolution`` (``.controller``, ``.params``, and the settings it was trained with)."""
+    path = Path(path)
+    return load_run(path) if path.is_dir() else load_solution(path)
+
+
+def train(out: str | Path, *, preset: str = "quick", config: str | Path | Config | None = None,
+          sections: dict[str, dict] | None = None, observers: Sequence[Observer] = (), progress: bool = True,
+          ray_address: str | None = None, **run) -> Run:
+    """Train a new run into the run directory ``out`` (it must not exist or be empty); returns it.
+
+    preset: the settings to start from (paper, quick, smoke); config: a TOML file (its values
+    override the preset's) or a ``Config`` used as it is; ``**run``: [run] keys, as
+    ``decloco train``'s flags set them (controller, bodies, generations, popsize, seed, threads,
+    actors, ...); sections: any other section's keys, e.g. ``{"simulation": {"backend": "warp"}}``.
+    Every value is checked as the command line checks it. observers: ``evolution.Observer``s told
+    of every generation; progress: the command line's progress display.
+    """
+    from decloco.evolution.runner import train as run_training
+
+    if isinstance(config, Config):
+        if run or sections:
+            raise UserError("train: with a Config, set its values in it, not as keywords")
+        settings = config
+    else:
+        overrides = {section: dict(values) for section, values in (sections or {}).items()}
+        if run:
+            if isinstance(run.get("bodies"), str):
+                run["bodies"] = [name.strip() for name in run["bodies"].split(",") if name.strip()]
+            overrides["run"] = {**overrides.get("run", {}), **run}
+        settings = load_config(preset=preset, config_file=config, overrides=overrides or None)
+    path = run_training(settings, out, ray_address=ray_address, observers=_observers(observers, progress))
+    return load_run(path)
+
+
+def resume(path: str | Path, *, generations: int | None = None, threads: int | None = None,
+           actors: int | None = None, observers: Sequence[Observer] = (), progress: bool = True,
+           ray_address: str | None = None) -> Run:
+    """Continue the run in ``path`` exactly where its checkpoint left it (to ``generations`` in
+    all, default its own); returns it."""
+    from decloco.evolution.runner import resume as resume_training
+
+    resume_training(path, generations=generations, threads=threads, actors=actors, ray_address=ray_address,
+                    observers=_observers(observers, progress))
+    return load_run(path)
+
+
+def evaluate(source: Source | np.ndarray, bodies: str | Sequence[Body] | None = None, *,
+             controller: str | Controller | None = None, repeats: int = 16, perturb: float | None = DEFAULT_SIGMA,
+             noise: float | None = None, seed: int = 0, seconds: float | None = None, threads: int | None = None,
+             simulation: SimulationConfig | None = None) -> Report:
+    """Each body's distribution of displacement and fitness over micro-perturbed episodes, as
+    ``decloco evaluate`` measures it (same defaults: 16 repeats at σ = 1e-4 rad).
+
+    source: a run directory or params file (path), a ``Run`` or ``SavedSolution``, or an array
+    of parameter vectors (solutions x params, e.g. ``controllers.random_params``) with
+    ``controller``. bodies: a body set (``"train,test"``, the default for a solution; ``train``
+    is the run's own training bodies) or Body objects. perturb: None for the unperturbed,
+    deterministic episode (the paper's); noise: instead, a random initial yaw and N(0, noise)
+    target noise. simulation: the physics (default: the solution's judge, else RK4 at 1 ms);
+    seconds: the episode length within it.
+    """
+    if isinstance(source, np.ndarray):
+        if controller is None:
+            raise UserError("evaluate: an array of parameters needs controller= (a name or a Controller)")
+        chosen = make_controller(controller) if isinstance(controller, str) else controller
+        params, physics, fitness, training = source, SimulationConfig(), FitnessConfig(), TRAIN_BODIES
+    else:
+        solution = source.best if isinstance(source, Run) else (
+            source if isinstance(source, SavedSolution) else load_solution(source))
+        chosen, params = solution.controller, solution.params[None]
+        if controller is not None and getattr(controller, "name", controller) != chosen.name:
+            raise UserError(f"{solution.path}: holds {chosen.name} parameters, not {getattr(controller, 'name', controller)}")
+        physics, fitness, training = solution.simulation, solution.fitness, solution.training_bodies
+    physics = simulation or physics
+    if seconds is not None:
+        check_episode(seconds, physics.control_period, "seconds", timestep=physics.timestep)
+        physics = dataclasses.replace(physics, seconds=seconds)
+    if bodies is None:
+        bodies = "train,test" if not isinstance(source, np.ndarray) else "train"
+    selected = body_set(bodies, training) if isinstance(bodies, str) else list(bodies)
+    return evaluate_solutions(chosen, params, selected, simulation=physics, fitness=fitness, training=training,
+                              repeats=repeats, noise=noise, perturb=None if noise is not None else perturb,
+                              seed=seed, threads=threads)
+
+
+def _observers(observers: Sequence[Observer], progress: bool) -> tuple[Observer, ...]:
+    if not progress:
+        return tuple(observers)
+    from rich.console import Console
+
+    from decloco.cli.train import ProgressDisplay
+
+    return (ProgressDisplay(Console()), *observers)
