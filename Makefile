@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup test demo clean
+.PHONY: setup test demo docs clean
 
 setup: $(STAMP)
 
@@ -12,7 +12,7 @@ setup: $(STAMP)
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,warp]'
+	$(BIN)/python -m pip install --quiet -e '.[test,warp,docs]'
 	touch $(STAMP)
 
 test: setup
@@ -21,5 +21,9 @@ test: setup
 demo: setup
 	MUJOCO_GL=egl $(BIN)/decloco demo
 
+# The manual (mkdocs.yml, docs/) as HTML in site/; any warning (a broken link or anchor) fails it.
+docs: setup
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --site-dir site
+
 clean:
-	rm -rf $(VENV) build src/*.egg-info .pytest_cache
+	rm -rf $(VENV) build site src/*.egg-info .pytest_cache

@@ -19,7 +19,7 @@ summary table and one JSON document on stdout; ratios are medians over the round
 
 The two sides do not simulate the same physics, only the same workload: Revolve2 runs MuJoCo
 2.3.7 on a model with a 0.54 kg core (a URDF mass-drop bug), no servo torque limit and 16/17
-step control gaps; decloco runs MuJoCo 4 on decloco's model (README, "The MuJoCo model") (0.25 kg core, torque limited,
+step control gaps; decloco runs MuJoCo 4 on decloco's model (docs/model.md) (0.25 kg core, torque limited,
 17-step control). Each side's mean contact count is printed because it drives the solver's cost.
 """
 

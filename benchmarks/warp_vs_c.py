@@ -3,7 +3,7 @@
 Perturbed episodes are those of ``decloco evaluate --noise SIGMA --seed S`` (a random
 initial yaw and N(0, σ) noise on every joint target, the same on both backends), or with
 ``--perturb SIGMA`` the micro-perturbed episodes of ``decloco evaluate --perturb SIGMA --seed S``
-(README, "Why one episode is not a measurement": N(0, σ) on every target, no yaw). Contacts
+(docs/measurement.md: N(0, σ) on every target, no yaw). Contacts
 are chaotic: a float32 difference grows until single episodes no longer agree, so what
 should match over 6 s is distributions and rankings. Three measures:
 

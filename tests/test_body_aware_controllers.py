@@ -1,4 +1,4 @@
-"""Controllers that know their body (README, "Controllers"): the hinge layout a controller is
+"""Controllers that know their body (docs/controllers.md): the hinge layout a controller is
 prepared with, the three kinds beyond the paper against hand computations (Revolve2's CPG
 written down from its source), and the registry as the one place a kind is added."""
 
@@ -270,20 +270,22 @@ def test_python_dash_m_decloco_is_the_command_line():
     assert "train" in done.stdout and "evaluate" in done.stdout
 
 
-def test_readme_lists_every_kind_and_nothing_else():
-    """The README's controllers table has one row per registered kind with its parameter count,
-    and each place that lists the names lists exactly the registry's."""
-    readme = (ROOT / "README.md").read_text()
-    table = [line for line in readme.splitlines() if line.startswith("| `") and "parameters" not in line]
+def test_the_controllers_table_lists_every_kind_and_nothing_else():
+    """The manual's controllers table (docs/controllers.md) has one row per registered kind with
+    its parameter count, and each place in README.md and docs/ that lists the names lists exactly
+    the registry's."""
+    page = (ROOT / "docs" / "controllers.md").read_text()
+    table = [line for line in page.splitlines() if line.startswith("| `") and "parameters" not in line]
     rows = {line.split("`")[1]: line for line in table if line.split("`")[1] in CONTROLLERS or "|" in line}
     for name in controller_names():
-        assert name in rows, f"README's controllers table has no row for {name}"
+        assert name in rows, f"docs/controllers.md's controllers table has no row for {name}"
         assert f"| {make_controller(name).num_params} |" in rows[name]
     listed = "|".join(controller_names())
-    assert readme.count(listed) >= 1
-    for line in readme.splitlines():
-        if "decloco|scn0" in line:
-            assert listed in line, f"README lists controllers by hand: {line.strip()}"
+    assert (ROOT / "docs" / "cli.md").read_text().count(listed) >= 1
+    for path in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        for line in path.read_text().splitlines():
+            if "decloco|scn0" in line:
+                assert listed in line, f"{path.relative_to(ROOT)} lists controllers by hand: {line.strip()}"
     row = next(line for line in (ROOT / "docs" / "run-directory.md").read_text().splitlines()
                if line.startswith("| run | `controller` |"))
     assert all(f"`{name}`" in row for name in controller_names()), "docs/run-directory.md misses a kind"

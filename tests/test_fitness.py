@@ -1,4 +1,4 @@
-"""Fitness terms against hand computations on synthetic target sequences (README, "Fitness formulations")."""
+"""Fitness terms against hand computations on synthetic target sequences (docs/training.md, "Fitness formulations")."""
 
 from __future__ import annotations
 

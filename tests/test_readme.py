@@ -1,16 +1,15 @@
-"""The README's Python API example runs as written."""
+"""The manual's Python API example (docs/python-api.md) runs as written."""
 
 from __future__ import annotations
 
 import re
 from pathlib import Path
 
-README = Path(__file__).parent.parent / "README.md"
+PAGE = Path(__file__).parent.parent / "docs" / "python-api.md"
 
 
 def test_the_python_api_example_runs(capsys):
-    section = README.read_text().split("### Python API", 1)[1]
-    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
-    exec(compile(code, "README.md", "exec"), {})
+    code = re.search(r"```python\n(.*?)```", PAGE.read_text(), re.S).group(1)
+    exec(compile(code, "docs/python-api.md", "exec"), {})
     printed = capsys.readouterr().out
     assert printed.count("[") >= 3 and "median_displacement_x" in printed

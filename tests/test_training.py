@@ -1,4 +1,4 @@
-"""Training (README, "Training"): presets, the run directory, exact resume, refusals, Ray actors.
+"""Training (docs/training.md): presets, the run directory, exact resume, refusals, Ray actors.
 
 Every run here is the smoke preset (8 solutions, 2 bodies, 0.5 s episodes) or a variant of it
 with 3 generations, so the whole file stays within a few minutes on 2 cores.

@@ -1,6 +1,6 @@
 """The closed-loop engine timed against MuJoCo's open-loop rollout of the same episodes.
 
-What ``decloco bench`` measures (README, "Benchmarks"): for one body and one batch of episodes,
+What ``decloco bench`` measures (docs/benchmarks.md): for one body and one batch of episodes,
 
 - **engine**: ``Engine.run`` on a controller workload, closed loop (17 physics steps in
   MuJoCo's C rollout, then one vectorised controller call, 353 times for 6 s);

@@ -1,4 +1,4 @@
-"""Fitness of (parameters, body) episodes and of a solution over several bodies (README, "Fitness formulations").
+"""Fitness of (parameters, body) episodes and of a solution over several bodies (docs/training.md, "Fitness formulations").
 
 With a_{t,j} the target of hinge j at control step t, n_J the number of hinges and dx the
 core's forward (x) displacement:

@@ -3,7 +3,7 @@
 Without them a typo (``--generations 1000000000000000000``, ``seconds = 1e9``) runs for a
 while and then dies of an overflow or a memory error, possibly leaving a half-written run.
 The bounds are far above any sensible experiment (the paper: 6 s episodes, 254 x 400) and
-are stated in the README; beyond them the answer is one line naming the setting.
+are stated in docs/cli.md ("Every command"); beyond them the answer is one line naming the setting.
 """
 
 from __future__ import annotations

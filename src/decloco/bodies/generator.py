@@ -136,7 +136,7 @@ def vertical_hinge_share(body: Body) -> float:
 
 
 def body_file_text(body: Body) -> str:
-    """``body`` as a body file (README's format) with its name and counts; it loads back equal."""
+    """``body`` as a body file (the format of docs/bodies.md) with its name and counts; it loads back equal."""
     document = {"name": body.name, "hinges": body.num_hinges, "bricks": body.num_bricks,
                 "tree": _module_dict(body.root)}
     return json.dumps(document, indent=1) + "\n"

@@ -1,7 +1,7 @@
 """What a controller may know of the body it drives: a static description of every hinge.
 
 Controllers beyond the paper's SCN need to know where a hinge sits, not only how it moves
-now (README, "Controllers"). ``hinge_layout`` computes, once per compiled body and in
+now (docs/controllers.md). ``hinge_layout`` computes, once per compiled body and in
 canonical hinge order, each hinge's place at rest and in the module tree. It is computed
 from the body and its model at rest, never from an episode's first step, so a perturbation
 or a start state cannot change it. The engine hands it to ``Controller.prepare``.

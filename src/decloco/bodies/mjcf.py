@@ -62,7 +62,7 @@ def build_spec(body: Body, *, torque_limited: bool = True, integrator: str = "rk
     """The MjSpec of ``body`` on a flat floor, resting with its lowest point on the ground.
 
     integrator, timestep: RK4 at 1 ms is the paper's (Revolve2's); another choice is other
-    physics, not a faster version of the same (README, "The MuJoCo model")."""
+    physics, not a faster version of the same (docs/model.md)."""
     spec = _unplaced_spec(body, torque_limited=torque_limited)
     spec.option.integrator = INTEGRATORS[integrator]
     spec.option.timestep = timestep

@@ -2,7 +2,7 @@
 
 A body is a tree rooted at the core. Every module but the core hangs on one face of its parent
 and is turned about that face's axis by ``rotation_deg``. Hinges are numbered in the canonical
-order of README, "The MuJoCo model" (depth-first pre-order, faces in ``FACES`` order); every per-hinge array in
+order of docs/model.md (depth-first pre-order, faces in ``FACES`` order); every per-hinge array in
 decloco uses that order.
 """
 
@@ -106,7 +106,7 @@ class Body:
         return distances
 
     def hinge_neighbours(self, count: int) -> np.ndarray:
-        """(num_hinges x count) indices of each hinge's nearest other hinges (README, "Controllers").
+        """(num_hinges x count) indices of each hinge's nearest other hinges (docs/controllers.md).
 
         Nearest in tree distance; ties go to descendants first ("down before up"), then
         canonical order. With fewer than ``count`` other hinges the list repeats from the

@@ -175,7 +175,7 @@ class MLP4(Controller):
         return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
 
 
-# --- beyond the paper: controllers that know their body (README, "Controllers") ----------------
+# --- beyond the paper: controllers that know their body (docs/controllers.md) ----------------
 
 POSITION_SCALE = 0.1  # m: rest positions are fed in tenths of a metre (a module is about 0.06-0.1 m)
 

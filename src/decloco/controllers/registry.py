@@ -22,7 +22,7 @@ class ControllerKind:
     colour: its colour in figures. fixed_neighbours: the neighbour count the kind always has
     (SCN-0: 0), or None when it is a setting with at least ``min_neighbours``. ablates: what the
     kind leaves out of DecLoco, for the study's claims ("neighbours", "sinusoids"); adds: what
-    it gives DecLoco beyond the paper (README's controllers table); both "" for DecLoco itself.
+    it gives DecLoco beyond the paper (the controllers table in docs/controllers.md); both "" for DecLoco itself.
     """
 
     name: str

@@ -325,7 +325,7 @@ class InputComparison:
 
 
 def body_aware_groups(study: Study) -> list[Group]:
-    """The transfer groups whose controller kind adds something to DecLoco (README, "Controllers")."""
+    """The transfer groups whose controller kind adds something to DecLoco (docs/controllers.md)."""
     return [group for group in study.transfer_groups
             if CONTROLLERS.get(group.runs[0].run.controller_name) is not None
             and CONTROLLERS[group.runs[0].run.controller_name].adds]

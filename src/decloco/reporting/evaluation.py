@@ -1,4 +1,4 @@
-"""Evaluating solutions per body, with repeats, for the paper's §3.4 tests (README, "Evaluation").
+"""Evaluating solutions per body, with repeats, for the paper's §3.4 tests (docs/evaluation.md).
 
 Every (solution, repeat) is one row of one batch: the parameters are tiled and the engine runs
 them all in one call per body, never a Python loop over episodes. A result is a distribution:
@@ -139,7 +139,7 @@ class Report:
         return summary
 
     def to_json(self) -> dict:
-        """The ``evaluate --json`` document (README, "Evaluation"), NaN as null; extra keys beside the fixed ones."""
+        """The ``evaluate --json`` document (docs/evaluation.md), NaN as null; extra keys beside the fixed ones."""
         bodies = {}
         for name, body in self.bodies.items():
             entry = {term: body.mean(term).tolist() for term in REPORTED_TERMS + EXTRA_TERMS}

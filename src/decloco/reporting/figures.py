@@ -1,4 +1,4 @@
-"""The paper's figures (README, "Figures"): fitness kinetics (Fig. 6), per-body fitness (Fig. 7a), training
+"""The paper's figures (docs/figures.md): fitness kinetics (Fig. 6), per-body fitness (Fig. 7a), training
 vs test boxplots (Fig. 7b), ablation curves (Fig. 8), and every body's forward displacement.
 
 Each function returns a matplotlib ``Figure`` drawn on an Agg canvas (no pyplot, no global

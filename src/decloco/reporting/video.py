@@ -1,4 +1,4 @@
-"""A video of a gait, rendered headless (README, "Video"): MP4 through imageio-ffmpeg, or GIF.
+"""A video of a gait, rendered headless (docs/video.md): MP4 through imageio-ffmpeg, or GIF.
 
 The episode runs through the same engine as training (``record_states=True``: the full physics
 state at every control step, 1/0.017 ≈ 58.8 Hz), so the video shows exactly the episode that

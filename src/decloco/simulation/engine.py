@@ -43,7 +43,7 @@ CTRL = mujoco.mjtState.mjSTATE_CTRL.value
 
 @dataclass(frozen=True)
 class SimulationConfig:
-    """Episode length and control period (README, "The MuJoCo model"), the servo torque limit
+    """Episode length and control period (docs/model.md), the servo torque limit
     switch, the σ (rad) of training's micro-perturbed episodes (0: the paper's deterministic
     episodes; ``simulation.perturbation``; the engine itself takes the draws as target noise),
     and the physics: integrator and timestep (RK4 at 1 ms, the paper's). control_period counts
