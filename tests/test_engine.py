@@ -225,3 +225,31 @@ def test_episode_length_and_recorded_states(spider):
     np.testing.assert_allclose(episodes.states[0, :-1, 0], np.arange(SHORT.num_controls) * 0.017)
     assert episodes.states[0, -1, 0] == pytest.approx(0.3)
     np.testing.assert_array_equal(episodes.states[:, -1, 1:4], episodes.core_end)
+
+
+@pytest.mark.parametrize("name", ["decloco", "cpg"])
+def test_the_live_episode_a_viewer_shows_is_the_engines_episode(spider, name):
+    """What `decloco view` draws, step by step, is the episode the engine measures: the same targets
+    and displacement, unperturbed and with the measure's micro-perturbation of a given repeat."""
+    from decloco.simulation.live import LiveEpisode
+    from decloco.simulation.perturbation import target_perturbations
+
+    controller = make_controller(name)
+    params = random_params(controller, 2, seed=5)
+    noise = target_perturbations("spider", spider.num_hinges, SHORT.num_controls, 1e-4, (0,), 2)
+    with Engine([spider], config=SHORT, threads=1) as engine:
+        (plain,) = engine.run(controller, params[1:])
+        (perturbed,) = engine.run(controller, params[1:], target_noise=[noise[1][None]])
+    live = LiveEpisode(spider, controller, params[1], SHORT)
+    steps = 0
+    while live.step():
+        steps += 1
+    assert steps == SHORT.num_controls and live.done and not live.step()
+    np.testing.assert_array_equal(live.targets, plain.targets[0])
+    assert live.displacement_x == plain.displacement_x[0]
+    live.reset(live.perturbed(1, 1e-4))
+    assert live.time == 0.0 and live.step_index == 0
+    while live.step():
+        pass
+    np.testing.assert_array_equal(live.targets, perturbed.targets[0])
+    assert live.displacement_x == perturbed.displacement_x[0] != plain.displacement_x[0]

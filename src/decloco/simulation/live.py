@@ -1,0 +1,109 @@
+"""One episode stepped a control period at a time, for a viewer that shows it as it runs.
+
+The engine runs batches through MuJoCo's C rollout; a person watching needs one episode on one
+``MjData`` that a window can draw between control steps. ``LiveEpisode`` steps it with
+``mj_step`` in the engine's arithmetic (the same observations, warm start, target noise and
+clipping), so what the viewer shows is the episode the engine measures: its targets and final
+position equal the engine's bit for bit (tests/test_engine.py).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from decloco.bodies.geometry import HINGE_RANGE
+from decloco.bodies.layout import hinge_layout
+from decloco.bodies.mjcf import CORE_SENSOR_SIZE, HINGE_SENSOR_SIZE, RobotModel
+from decloco.controllers.networks import Controller, Observation
+from decloco.simulation.engine import SimulationConfig
+from decloco.simulation.perturbation import target_perturbations
+
+FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+class LiveEpisode:
+    """``params`` (num_params,) of ``controller`` on ``robot``, one control period per ``step()``.
+
+    ``data`` is the one ``MjData`` it steps (a viewer draws it); ``reset(noise)`` starts again
+    from rest, with ``noise`` (num_controls x hinges) added to the targets before clipping, as
+    the engine's ``target_noise`` (``perturbed(repeat)`` gives the measure's draws).
+    """
+
+    def __init__(self, robot: RobotModel, controller: Controller, params: np.ndarray,
+                 config: SimulationConfig = SimulationConfig()):
+        self.robot, self.controller, self.config = robot, controller, config
+        self.params = np.asarray(params, dtype=np.float64).reshape(1, controller.num_params)
+        self.model = robot.model
+        self.data = mujoco.MjData(self.model)
+        self._rest = robot.initial_state()
+        self._layout = hinge_layout(robot)
+        self.reset()
+
+    def perturbed(self, repeat: int, sigma: float, seed: int = 0) -> np.ndarray:
+        """The target noise of episode ``repeat`` of ``decloco evaluate --seed SEED --perturb SIGMA``."""
+        hinges, controls = self.robot.num_hinges, self.config.num_controls
+        return target_perturbations(self.robot.body.name, hinges, controls, sigma, (seed,), repeat + 1)[repeat]
+
+    def reset(self, noise: np.ndarray | None = None) -> None:
+        """Back to rest at time 0, the controller's state as ``prepare`` makes it."""
+        expected = (self.config.num_controls, self.robot.num_hinges)
+        if noise is not None and np.shape(noise) != expected:
+            raise ValueError(f"noise must be {expected}, got {np.shape(noise)}")
+        self.noise = noise
+        mujoco.mj_resetData(self.model, self.data)  # the warm start too, which the state does not hold
+        mujoco.mj_setState(self.model, self.data, self._rest, FULLPHYSICS)
+        mujoco.mj_forward(self.model, self.data)
+        self.start = self.data.qpos[:3].copy()
+        self.prepared, self.memory = self.controller.prepare(self.params, self._layout, self.config.num_controls)
+        self.step_index = 0
+        self.diverged = False
+        self.targets = np.zeros((self.config.num_controls, self.robot.num_hinges))
+
+    @property
+    def done(self) -> bool:
+        return self.step_index >= self.config.num_controls
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def displacement_x(self) -> float:
+        """The core's forward displacement so far, metres along x (0 once diverged, as the engine counts it)."""
+        return 0.0 if self.diverged else float(self.data.qpos[0] - self.start[0])
+
+    def observation(self) -> Observation:
+        hinges = self.robot.num_hinges
+        sensors = self.data.sensordata
+        raw = sensors[CORE_SENSOR_SIZE:CORE_SENSOR_SIZE + HINGE_SENSOR_SIZE * hinges].reshape(hinges, HINGE_SENSOR_SIZE)
+        # per hinge: position, quaternion [w, x, y, z]; the controller's order is [x, y, z, w]
+        own = np.concatenate([raw[:, 0:3] - self.start, raw[:, 4:7], raw[:, 3:4]], axis=1)
+        w, x, y, z = self.data.qpos[3:7]
+        core = np.concatenate([sensors[0:3] - self.start, [x, y, z, w]])
+        return Observation(own[None], core[None], self.data.qvel[None, :6].copy())
+
+    def step(self) -> bool:
+        """One control period: the controller's targets, then its physics steps. False once done."""
+        if self.done:
+            return False
+        config, step = self.config, self.step_index
+        action, self.memory = self.controller.targets(self.prepared, self.memory, self.observation(), step)
+        action = action[0]
+        if self.noise is not None:
+            action = np.clip(action + self.noise[step], -HINGE_RANGE, HINGE_RANGE)
+        if not np.isfinite(action).all():
+            self.diverged = True
+            action = np.zeros_like(action)
+        self.targets[step] = action
+        self.data.ctrl[:] = action
+        done = step * config.control_period
+        previous_qvel = self.data.qvel.copy()
+        for _ in range(min(config.control_period, config.steps - done)):
+            previous_qvel = self.data.qvel.copy()
+            mujoco.mj_step(self.model, self.data)
+        self.data.qacc_warmstart[:] = (self.data.qvel - previous_qvel) / self.model.opt.timestep
+        if not np.isfinite(self.data.qpos).all():
+            self.diverged = True
+        self.step_index += 1
+        return True
