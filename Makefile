@@ -12,7 +12,7 @@ setup: $(STAMP)
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,warp,docs]'
+	$(BIN)/python -m pip install --quiet -e '.[test,warp,docs,trackers]'
 	touch $(STAMP)
 
 test: setup

@@ -51,6 +51,7 @@ nav:
   - Training:
       - Training: training.md
       - The run directory: run-directory.md
+      - Experiment trackers: trackers.md
       - GPU backend: gpu.md
   - The study:
       - Reproduction study and report: study.md

@@ -16,7 +16,7 @@ LAYERS = (
     ("simulation",),
     ("fitness",),
     ("evolution",),
-    ("reporting", "benchmark"),
+    ("reporting", "benchmark", "trackers"),
     ("cli", "__main__", "api"),
 )
 

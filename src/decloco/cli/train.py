@@ -3,6 +3,7 @@
     decloco train [--preset paper|quick|smoke] [--config FILE] [--controller decloco|scn0|mlp4]
                   [--bodies a,b,...] [--generations N] [--popsize N] [--seed S] [--threads N]
                   [--out RUN_DIR] [--resume RUN_DIR] [--ray-address ADDR] [--actors N]
+                  [--log tensorboard|mlflow|wandb ...]   (experiment trackers, docs/trackers.md)
 """
 
 from __future__ import annotations
@@ -51,16 +52,21 @@ def register(cli: click.Group) -> None:
 @click.option("--ray-address", default=None, metavar="ADDR",
               help="Join this Ray cluster (default: $RAY_ADDRESS, else a private local one). Needs --actors.")
 @click.option("--actors", type=int, default=None, help="Ray actors evaluating the population (0: none).")
+@click.option("--log", "log", multiple=True, metavar="TRACKER[,TRACKER]",
+              help="Also log to these experiment trackers: tensorboard, mlflow, wandb (repeatable; "
+                   "sets [run] log; files in the run directory: docs/trackers.md).")
 @backend_options
 def train_command(preset, config_file, controller, bodies, generations, popsize, seed, threads, out, resume_dir,
-                  ray_address, actors, backend, warp_device) -> None:
+                  ray_address, actors, log, backend, warp_device) -> None:
     """Train one controller, shared by every hinge, on the training bodies; write a run directory."""
     given = {"preset": preset, "config": config_file, "controller": controller, "bodies": bodies,
              "generations": generations, "popsize": popsize, "seed": seed, "threads": threads, "out": out,
              "ray_address": ray_address, "actors": actors, "backend": backend, "warp_device": warp_device}
     from decloco.evolution.runner import resume, train  # loads torch and EvoTorch: only when training
+    from decloco.trackers import make_trackers
 
     display = ProgressDisplay(Console())
+    logs = [name.strip() for value in log for name in value.split(",") if name.strip()]
     if resume_dir is not None:
         fixed = [name for name, value in given.items() if value is not None and name not in RESUME_FLAGS]
         if fixed:
@@ -69,14 +75,17 @@ def train_command(preset, config_file, controller, bodies, generations, popsize,
                             "(only --generations, --threads, --actors, --ray-address can)")
         changes = {key: value for key, value in (("generations", generations), ("threads", threads),
                                                  ("actors", actors)) if value is not None}
+        trackers = make_trackers(_resumed_trackers(resume_dir, logs))
         try:
             resume(resume_dir, generations=generations, threads=threads, actors=actors, ray_address=ray_address,
-                   observers=(display,))
+                   observers=(display, *trackers))
         except UserError as error:
             raise _named_after_flag(error, changes) from None
         return
 
     overrides = {key: given[flag] for flag, key in RUN_FLAGS.items() if given[flag] is not None}
+    if logs:
+        overrides["log"] = logs
     if "bodies" in overrides:
         overrides["bodies"] = [name.strip() for name in overrides["bodies"].split(",") if name.strip()]
     sections = {"run": overrides} if overrides else {}
@@ -87,9 +96,30 @@ def train_command(preset, config_file, controller, bodies, generations, popsize,
         config = load_config(preset=preset or "paper", config_file=config_file, overrides=sections or None)
     except UserError as error:
         raise _named_after_flag(error, overrides) from None
+    try:
+        trackers = make_trackers(config.run.log)  # each library imports, before anything is written
+    except UserError as error:
+        raise _named_after_flag(error, overrides) from None
     if out is None:
         out = default_run_directory(preset or "paper", config_file, config.run.controller)
-    train(config, out, ray_address=ray_address, observers=(display,))
+    train(config, out, ray_address=ray_address, observers=(display, *trackers))
+
+
+def _resumed_trackers(run: Path, logs: list[str]) -> tuple[str, ...]:
+    """The trackers of the run to resume (its checkpoint's [run] log); --log may name them again,
+    never another. A run that cannot be read is left to ``resume`` to refuse in its own words."""
+    from decloco.evolution.rundir import CHECKPOINT_FILE, read_checkpoint
+
+    try:
+        names = read_checkpoint(run / CHECKPOINT_FILE).config.run.log
+    except UserError:
+        return ()
+    added = [name for name in dict.fromkeys(logs) if name not in names]
+    if added:
+        kept = ", ".join(names) or "none"
+        raise UserError(f"--log: --resume keeps the trackers {run} was started with ({kept}); "
+                        f"it cannot add {', '.join(added)}")
+    return names
 
 
 def default_run_directory(preset: str, config_file: Path | None, controller: str) -> Path:

@@ -10,7 +10,7 @@ Sections::
 
     [run]         controller, neighbours, sinusoids, hidden, bodies, generations, popsize,
                   seed, threads, actors, checkpoint_every, read_best_at, bodies_per_generation, center_every,
-                  candidates, select_repeats
+                  candidates, select_repeats, log (experiment trackers: docs/trackers.md)
     [simulation]  -> decloco.simulation.SimulationConfig(**section)
     [fitness]     -> decloco.fitness.FitnessConfig(**section)
     [optimizer]   radius_init, max_speed, center_learning_rate, momentum,
@@ -47,6 +47,9 @@ PRESETS = ("paper", "quick", "smoke")
 SECTIONS = ("run", "simulation", "fitness", "optimizer", "judge")
 RANKINGS = ("centered", "linear", "nes", "normalized", "raw")  # evotorch.tools.ranking.rankers
 ALGORITHMS = ("pgpe", "snes", "cmaes")
+# [run] log: the experiment trackers decloco.trackers.TRACKERS implements (one class each; a test
+# checks the two agree). Whether a tracker's library is installed is checked when a run starts.
+TRACKERS = ("tensorboard", "mlflow", "wandb")
 
 
 @dataclass(frozen=True)
@@ -69,6 +72,7 @@ class RunConfig:
     center_every: int = 5  # generations between perturbed measures of the centre (0: never)
     candidates: int = 4  # measured at the end: the centre and the best samples seen
     select_repeats: int = 16  # perturbed episodes per body for the centre and the candidates
+    log: tuple[str, ...] = ()  # experiment trackers the run also logs to (TRACKERS; docs/trackers.md)
 
 
 @dataclass(frozen=True)
@@ -118,6 +122,7 @@ class Config:
     def as_dict(self) -> dict[str, dict[str, Any]]:
         result = {name: asdict(getattr(self, name)) for name in SECTIONS}
         result["run"]["bodies"] = list(self.run.bodies)
+        result["run"]["log"] = list(self.run.log)
         return result
 
     def controller(self) -> Controller:
@@ -239,6 +244,11 @@ def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool
             kind.neighbours(run.get("neighbours", RunConfig.neighbours))
         except UserError as error:
             raise UserError(f"[run] neighbours: {error}") from None
+    if "log" in run:
+        unknown = [name for name in run["log"] if name not in TRACKERS]
+        if unknown:
+            raise UserError(f"[run] log: unknown tracker {unknown[0]!r} (known: {', '.join(TRACKERS)})")
+        run["log"] = tuple(dict.fromkeys(run["log"]))  # each tracker once, in the order given
     if "bodies" in run and resolve_bodies:
         run["bodies"] = _checked_bodies(run["bodies"])
     elif "bodies" in run and not run["bodies"]:
