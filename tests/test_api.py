@@ -95,3 +95,23 @@ def test_the_example_notebook_runs(tmp_path):
                       for cell in notebook.cells if cell.cell_type == "code" for output in cell.get("outputs", []))
     assert "Error" not in outputs and "Traceback" not in outputs
     assert "Body('gecko'" in outputs and "dx" in outputs and "generation" in outputs
+
+
+def test_the_command_line_starts_without_torch_or_evotorch():
+    """`decloco --help`, `view`, `report`, `evaluate` start in a second, not after importing the
+    optimiser (and the trackers EvoTorch imports when they are installed)."""
+    code = ("import sys, decloco.cli; print(sorted(m for m in ('torch', 'evotorch', 'mlflow', 'wandb', 'tensorboard')"
+            " if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+
+
+def test_training_imports_evotorch_without_its_optional_loggers_and_leaves_them_importable():
+    code = ("import importlib, importlib.util, sys, decloco.evolution.training, evotorch.logging as l, "
+            "evotorch.algorithms.pycmaes as p\n"
+            "print(sorted(m for m in ('mlflow', 'wandb', 'cma', 'pandas') if m in sys.modules), l.mlflow, p.cma)\n"
+            "found = [m for m in ('mlflow', 'wandb', 'cma', 'pandas') if importlib.util.find_spec(m) is not None]\n"
+            "print(all(importlib.import_module(m) is not None for m in found), len(found))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split("\n")
+    assert out[0] == "[] None None"
+    assert out[1].startswith("True")  # whichever of them is installed still imports afterwards

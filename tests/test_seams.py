@@ -85,7 +85,7 @@ def test_repeats_are_solution_major_and_average_into_the_fitness(robots):
 
 
 def test_a_body_schedule_draws_without_replacement_reproducibly_and_resumes():
-    from decloco.evolution.training import BodySchedule
+    from decloco.evolution.schedule import BodySchedule
 
     pool = [f"b{i}" for i in range(10)]
     first, second = BodySchedule(pool, 4, seed=5), BodySchedule(pool, 4, seed=5)

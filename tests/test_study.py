@@ -134,7 +134,7 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
 
 
 def test_a_large_pool_is_re_run_on_the_bodies_its_run_measured_and_counted_per_drawn_body(run_cli, study_dir, tmp_path):
-    from decloco.evolution.training import MEASURED_BODIES, measured_bodies
+    from decloco.evolution.schedule import MEASURED_BODIES, measured_bodies
     from decloco.reporting.study import load_study
 
     study = load_study(study_dir / "study.toml", threads=2)

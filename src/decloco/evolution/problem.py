@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+import decloco.evolution.evotorch_import  # noqa: F401  (EvoTorch without its loggers' imports: before it)
 from evotorch import Problem, SolutionBatch
 
 from decloco.bodies import Body, build_model

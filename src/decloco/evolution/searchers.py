@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 import torch
+import decloco.evolution.evotorch_import  # noqa: F401  (EvoTorch without its loggers' imports: before it)
 from evotorch import Problem, SolutionBatch
 from evotorch.algorithms import CMAES, PGPE, SNES
 from evotorch.algorithms.searchalgorithm import SearchAlgorithm

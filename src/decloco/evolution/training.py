@@ -21,16 +21,18 @@ import logging
 import math
 import random
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 import torch
+import decloco.evolution.evotorch_import  # noqa: F401  (EvoTorch without its loggers' imports: before it)
 from evotorch.algorithms.searchalgorithm import SearchAlgorithm
 
 from decloco.evolution.config import Config
 from decloco.evolution.problem import EVAL_DATA_TERMS, GenerationPlan, LocomotionProblem
 from decloco.evolution.records import LOGGED_TERMS, GenerationStats, PerturbedMeasure, Selection, Solution
+from decloco.evolution.schedule import SELECTION_STREAM, BodySchedule, measured_bodies
 from decloco.evolution.searchers import center, make_searcher, restore_searcher, searcher_state, stdev_norm
 from decloco.bodies.mjcf import build_model
 from decloco.fitness import evaluate
@@ -38,50 +40,9 @@ from decloco.simulation import make_engine
 from decloco.simulation.perturbation import DEFAULT_SIGMA, episode_perturbations
 
 STATE_VERSION = 1
-BODY_DRAW_STREAM = 0x626F6479  # the body schedule's own stream of the run's seed ("body")
-SELECTION_STREAM = 0x73656C65  # the draws of centre checks and of the final selection ("sele")
-MEASURED_BODIES = 16  # at most this many of a pool's bodies in the centre checks and the selection
 
 # EvoTorch logs every constructor decision at INFO; a training run has its own progress display.
 logging.getLogger("evotorch").setLevel(logging.WARNING)
-
-
-class BodySchedule:
-    """Which of the pool's bodies each generation runs on: all of them, or ``per_generation`` drawn
-    without replacement, fresh each generation, from the run's seed (its own stream, so the
-    search's random numbers do not depend on it)."""
-
-    def __init__(self, pool: list[str], per_generation: int | None, seed: int):
-        if per_generation is not None and not 1 <= per_generation <= len(pool):
-            raise ValueError(f"bodies per generation must be in 1..{len(pool)}, got {per_generation}")
-        self.pool = list(pool)
-        self.per_generation = per_generation
-        self._rng = np.random.default_rng([seed, BODY_DRAW_STREAM])
-
-    @property
-    def slots(self) -> int:
-        return len(self.pool) if self.per_generation is None else self.per_generation
-
-    def next_bodies(self) -> tuple[str, ...]:
-        if self.per_generation is None:
-            return tuple(self.pool)
-        drawn = self._rng.choice(len(self.pool), size=self.per_generation, replace=False)
-        return tuple(self.pool[index] for index in drawn)
-
-    def state(self) -> dict:
-        return self._rng.bit_generator.state
-
-    def restore(self, state: dict) -> None:
-        self._rng.bit_generator.state = state
-
-
-def measured_bodies(pool: Sequence[str], seed: int) -> list[str]:
-    """A run's measured bodies: the whole pool, or for a pool of more than MEASURED_BODIES a
-    fixed draw of that many from the run's seed (its own stream), in pool order."""
-    if len(pool) <= MEASURED_BODIES:
-        return list(pool)
-    drawn = np.random.default_rng([seed, SELECTION_STREAM]).choice(len(pool), size=MEASURED_BODIES, replace=False)
-    return [pool[index] for index in sorted(drawn)]
 
 
 @dataclass

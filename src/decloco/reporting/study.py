@@ -23,7 +23,7 @@ from pathlib import Path
 from decloco.atomic import atomic_write_bytes, atomic_write_text
 from decloco.controllers import write_params
 from decloco.evolution.rundir import CSV_FILE
-from decloco.evolution.training import measured_bodies
+from decloco.evolution.schedule import measured_bodies
 from decloco.reporting import figures, markdown
 from decloco.reporting.claims import GENERALIST, SIX
 from decloco.reporting.episode_cache import EpisodeCache
