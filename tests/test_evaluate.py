@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,6 +18,7 @@ from decloco.reporting.evaluation import (
 )
 from decloco.simulation import Engine, SimulationConfig
 
+ROOT = Path(__file__).parent.parent
 SHORT = SimulationConfig(seconds=0.2)
 BODIES = ("babya", "gecko")
 
@@ -203,3 +205,16 @@ def test_the_transfer_summary_counts_bodies_whose_median_walks(solution):
     assert summary["other"]["median_displacement_x"] == [float(np.median(medians))]
     assert summary["other"]["share_at_least_0.15_m"] == [float(np.mean(medians >= 0.15))]
     assert report.to_json()["transfer"] == summary
+
+
+def test_the_evaluation_title_names_the_solution_best_json_holds(run_cli, tmp_path):
+    """best.json of a run is the selected candidate: the title says which (a sample of an earlier
+    generation, or the centre), not only the generation the run ended at."""
+    from decloco.reporting.runs import load_solution
+
+    solution = load_solution(ROOT / "models" / "decloco.json")
+    assert solution.origin.startswith(solution.metadata["selected"])
+    code, out, err = run_cli("evaluate", str(ROOT / "models" / "decloco.json"), "--bodies", "spider",
+                             "--repeats", "1", "--seconds", "0.1", "--threads", "1")
+    assert code == 0, err
+    assert f"(decloco, {solution.origin})" in " ".join(out.split())

@@ -72,9 +72,7 @@ def evaluate(source, random_count, controller, bodies, repeats, perturb, determi
             raise UserError(f"{solution.path}: holds {solution.controller.name} parameters, not {controller}")
         chosen, params = solution.controller, solution.params[None]
         simulation, fitness, training = solution.simulation, solution.fitness, solution.training_bodies
-        title = f"{solution.path} ({chosen.name}" + (
-            f", generation {solution.generation})" if solution.generation is not None else ")"
-        )
+        title = f"{solution.path} ({chosen.name}" + (f", {solution.origin})" if solution.origin else ")")
         trained = solution.training_simulation
         if trained is not None and trained.physics != solution.simulation.physics:
             title += f"\ntrained on {trained.physics}, judged on {solution.simulation.physics}"

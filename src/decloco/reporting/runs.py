@@ -52,8 +52,21 @@ class SavedSolution:
 
     @property
     def generation(self) -> int | None:
+        """The run's generation when this file was written (a best.json: the last one)."""
         value = self.metadata.get("generation")
         return value if isinstance(value, int) and not isinstance(value, bool) else None
+
+    @property
+    def origin(self) -> str:
+        """Which solution this is, in words: "sample of generation 15, selected at generation 20",
+        "centre at generation 20", "generation 7", or "" where the file does not say."""
+        selected = self.metadata.get("selected")
+        generation = self.generation
+        if isinstance(selected, str) and selected:
+            if selected == "centre":
+                return f"centre at generation {generation}" if generation is not None else "centre"
+            return selected + (f", selected at generation {generation}" if generation is not None else "")
+        return f"generation {generation}" if generation is not None else ""
 
 
 @dataclass(frozen=True)
