@@ -121,3 +121,15 @@ def test_the_transfer_figure_gives_each_model_its_own_colour_and_its_share_curve
     assert list(zip(lines[1].get_xdata(), lines[1].get_ydata())) == [(-0.1, 1.0), (0.2, 0.75), (0.3, 0.5), (0.5, 0.25)]
     assert lines[1].get_drawstyle() == "steps-pre"
     assert len(counts.patches) == 3 and "4 per model" in counts.get_title()
+
+
+def test_the_generation_axes_have_whole_numbered_ticks():
+    """Generations are whole numbers: Figure 6 and 8 never tick 2.5, 7.5, ..."""
+    from decloco.reporting.figures import ablation_figure, kinetics_figure
+
+    x = np.arange(1, 21)
+    generations = {"generation": x, "best": x * 0.1, "median": x * 0.05, "mean": x * 0.05, "worst": -x * 0.1,
+                   "best_ever": x * 0.1}
+    for figure in (kinetics_figure(generations, "t"), ablation_figure([("decloco", "a", generations)])):
+        ticks = figure.axes[0].get_xticks()
+        assert len(ticks) > 2 and np.all(ticks == np.round(ticks)), ticks

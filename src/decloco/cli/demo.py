@@ -1,14 +1,15 @@
-"""``decloco demo``: the tool's main job end to end, in minutes on a laptop.
+"""``decloco demo``: the tool's main job end to end, in a coffee break on a laptop.
 
-Trains the quick preset, then writes into the run directory what a researcher looks at:
-the evaluation on the training and test bodies, the paper's figures, and a video of the gait
-on a body the controller never saw. Each step is the command of the same name.
+Trains the demo preset (SNES on implicitfast physics, judged on RK4: about 13 minutes in all on
+2 cores), then writes into the run directory what a researcher looks at: the evaluation on
+every standard body, the paper's figures, and a video of the gait on a body the controller never
+saw; at the end, one line sets the new controller beside the shipped ``models/decloco.json`` on
+the same six bodies. Each step is the command of the same name.
 """
 
 from __future__ import annotations
 
-import contextlib
-import io
+import json
 import os
 from datetime import datetime
 from pathlib import Path
@@ -16,15 +17,20 @@ from pathlib import Path
 import click
 
 from decloco.atomic import atomic_write_text
-from decloco.cli.evaluate import evaluate
+from decloco.api import evaluate as measure
+from decloco.cli.evaluate import print_report, solution_title, wide_console
 from decloco.cli.options import every_core_if_zero, threads_option
 from decloco.cli.plot import plot
 from decloco.cli.render import render
 from decloco.cli.train import train_command
 from decloco.errors import UserError
 from decloco.evolution.config import PRESETS
+from decloco.reporting.runs import load_solution
 
-UNSEEN_BODY = "gecko"  # a test body: the quick and paper presets never train on it
+UNSEEN_BODY = "gecko"  # a test body: the demo, quick and paper presets never train on it
+SIX = ("babya", "insect", "spider", "ant", "babyb", "gecko")  # the paper's training and test bodies
+WALKS_M = 0.25  # a body "walks" in the closing line when its median dx reaches this
+SHIPPED = Path(__file__).resolve().parents[3] / "models" / "decloco.json"  # in a clone of the repository
 
 
 def register(cli: click.Group) -> None:
@@ -34,12 +40,13 @@ def register(cli: click.Group) -> None:
 @click.command()
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Run directory (default: runs/demo-<timestamp>).")
-@click.option("--preset", type=click.Choice(PRESETS), default="quick", show_default=True,
+@click.option("--preset", type=click.Choice(PRESETS), default="demo", show_default=True,
               help="Training preset (smoke: under a minute, to try the pipeline).")
 @threads_option()
 @click.pass_context
 def demo(ctx: click.Context, out: Path | None, preset: str, threads: int | None) -> None:
-    """Train the quick preset, evaluate it, plot the figures and film the gait on an unseen body."""
+    """Train the demo preset, evaluate it, plot the figures, film the gait on an unseen body and set
+    it beside the shipped model."""
     from decloco.evolution.runner import check_new_run_directory
 
     out = out or Path("runs") / f"demo-{datetime.now():%Y%m%d-%H%M%S}"
@@ -50,12 +57,12 @@ def demo(ctx: click.Context, out: Path | None, preset: str, threads: int | None)
         raise UserError(f"MUJOCO_GL={gl!r}: use egl or osmesa, or unset it, to film the gait without a display")
     ctx.invoke(train_command, preset=preset, out=out, threads=threads)
     threads = every_core_if_zero(threads)
-    click.echo("\nEvaluating the best solution on the training and test bodies ...")
-    ctx.invoke(evaluate, source=str(out), bodies="train,test", threads=threads)
-    report = io.StringIO()
-    with contextlib.redirect_stdout(report):
-        ctx.invoke(evaluate, source=str(out), bodies="all", threads=threads, as_json=True)
-    atomic_write_text(out / "evaluation.json", report.getvalue())
+    click.echo("\nEvaluating the best solution on every standard body ...")
+    solution = load_solution(out)
+    report = measure(solution, "all", threads=threads)  # decloco evaluate's defaults: 16 perturbed episodes
+    atomic_write_text(out / "evaluation.json", json.dumps(report.to_json()))
+    print_report(report.only([name for name in report.bodies if report.bodies[name].group in ("train", "test")]),
+                 solution_title(solution), wide_console())
     click.echo("Plotting the figures ...")
     ctx.invoke(plot, runs=(str(out),), out=out / "figures", threads=threads)
     click.echo(f"Filming the gait on {UNSEEN_BODY}, one of the paper's test bodies ...")
@@ -66,5 +73,23 @@ def demo(ctx: click.Context, out: Path | None, preset: str, threads: int | None)
         f"  generations.csv     one row per generation\n"
         f"  evaluation.json     every body's fitness terms and displacement\n"
         f"  figures/            the paper's Figures 6, 7a, 7b and 8 (PNG and PDF)\n"
-        f"  {UNSEEN_BODY}.mp4           the gait on {UNSEEN_BODY} (unseen in training with the quick preset)"
+        f"  {UNSEEN_BODY}.mp4           the gait on {UNSEEN_BODY} (unseen in training with the {preset} preset)"
     )
+    click.echo(beside_the_shipped_model(report, threads))
+
+
+def beside_the_shipped_model(report, threads: int | None) -> str:
+    """One line: this run's median dx on the paper's six bodies beside the shipped model's, measured
+    the same way (the same episodes: decloco evaluate's defaults, on RK4)."""
+    six = [name for name in SIX if name in report.bodies]
+    ours = [float(report.bodies[name].median("displacement_x")[0]) for name in six]
+    line = (f"\nBeside the shipped model, median dx over {report.repeats} micro-perturbed episodes on "
+            f"{report.simulation.physics}: this run " + ", ".join(f"{name} {dx:+.2f}" for name, dx in zip(six, ours))
+            + f" m ({sum(dx >= WALKS_M for dx in ours)} of {len(six)} at {WALKS_M:g} m)")
+    if not SHIPPED.is_file():
+        return line + "; models/decloco.json is in the repository, not here, to compare with"
+    shipped = measure(SHIPPED, ",".join(six), repeats=report.repeats, seed=report.seed, threads=threads,
+                      simulation=report.simulation)
+    theirs = [float(shipped.bodies[name].median("displacement_x")[0]) for name in six]
+    return (line + "; models/decloco.json " + ", ".join(f"{dx:+.2f}" for dx in theirs)
+            + f" m ({sum(dx >= WALKS_M for dx in theirs)} of {len(six)})")

@@ -18,7 +18,7 @@ from decloco.errors import UserError
 from decloco.fitness import FitnessConfig
 from decloco.limits import check_batch
 from decloco.reporting.evaluation import GROUP_TITLES, GROUPS, Report, evaluate_solutions, select_bodies
-from decloco.reporting.runs import load_solution
+from decloco.reporting.runs import SavedSolution, load_solution
 from decloco.simulation import SimulationConfig
 from decloco.simulation.perturbation import DEFAULT_SIGMA
 
@@ -72,10 +72,7 @@ def evaluate(source, random_count, controller, bodies, repeats, perturb, determi
             raise UserError(f"{solution.path}: holds {solution.controller.name} parameters, not {controller}")
         chosen, params = solution.controller, solution.params[None]
         simulation, fitness, training = solution.simulation, solution.fitness, solution.training_bodies
-        title = f"{solution.path} ({chosen.name}" + (f", {solution.origin})" if solution.origin else ")")
-        trained = solution.training_simulation
-        if trained is not None and trained.physics != solution.simulation.physics:
-            title += f"\ntrained on {trained.physics}, judged on {solution.simulation.physics}"
+        title = solution_title(solution)
         bodies = "train,test" if bodies is None else bodies
     else:
         chosen = make_controller(controller or "decloco")
@@ -97,6 +94,15 @@ def evaluate(source, random_count, controller, bodies, repeats, perturb, determi
         click.echo(json.dumps(report.to_json()))
     else:
         print_report(report, title, wide_console())
+
+
+def solution_title(solution: SavedSolution) -> str:
+    """What an evaluation of a saved solution is titled: the file, the kind, which solution, the physics."""
+    title = f"{solution.path} ({solution.controller.name}" + (f", {solution.origin})" if solution.origin else ")")
+    trained = solution.training_simulation
+    if trained is not None and trained.physics != solution.simulation.physics:
+        title += f"\ntrained on {trained.physics}, judged on {solution.simulation.physics}"
+    return title
 
 
 def print_report(report: Report, title: str, console: Console) -> None:

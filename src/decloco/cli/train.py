@@ -1,6 +1,6 @@
 """``decloco train``: learn one controller for the training bodies with PGPE + ClipUp.
 
-    decloco train [--preset paper|quick|smoke] [--config FILE] [--controller decloco|scn0|mlp4]
+    decloco train [--preset paper|demo|quick|smoke] [--config FILE] [--controller decloco|scn0|mlp4]
                   [--bodies a,b,...] [--generations N] [--popsize N] [--seed S] [--threads N]
                   [--out RUN_DIR] [--resume RUN_DIR] [--ray-address ADDR] [--actors N]
                   [--log tensorboard|mlflow|wandb ...]   (experiment trackers, docs/trackers.md)
@@ -20,7 +20,9 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 from decloco.cli.options import ControllerChoice, backend_options
 from decloco.errors import UserError
 from decloco.evolution import PRESETS, GenerationStats, Observer, RunInfo, load_config
+from decloco.evolution.config import Config
 from decloco.evolution.records import Selection
+from decloco.evolution.schedule import measured_bodies
 
 # Flags that set a [run] key, and the key.
 RUN_FLAGS = {"controller": "controller", "bodies": "bodies", "generations": "generations", "popsize": "popsize",
@@ -36,7 +38,7 @@ def register(cli: click.Group) -> None:
 
 @click.command("train")
 @click.option("--preset", type=click.Choice(PRESETS), default=None,
-              help="Settings to start from: paper (254 x 400, the paper's), quick, smoke. Default: paper.")
+              help=f"Settings to start from: {', '.join(PRESETS)} (paper: 254 x 400, the paper's). Default: paper.")
 @click.option("--config", "config_file", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Your own TOML file: its values override the preset's, key by key within each section.")
 @click.option("--controller", type=ControllerChoice(), default=None, help="The controller to train.")
@@ -148,6 +150,47 @@ def _clock(seconds: float) -> str:
     return str(datetime.timedelta(seconds=round(seconds)))
 
 
+# Relative cost of one physics step by integrator (benchmarks/RESULTS.md, section 6: implicitfast
+# about 3x cheaper than RK4): the judge's share of the time left, until a centre check measures it.
+STEP_COST = {"rk4": 3.0, "implicitfast": 1.0, "euler": 1.0}
+
+
+class TimeLeft:
+    """The time a run has left, from its first generation on: the generations still to run at the
+    pace measured so far, plus the centre checks still due and the final selection, which run on
+    the judge's physics ([judge]): their pace is measured from the checks already made (the time
+    between two generations beyond the generation itself), or before any, the training's pace
+    scaled by ``STEP_COST``."""
+
+    def __init__(self, config: Config):
+        run, judge, training = config.run, config.judge_simulation, config.simulation
+        measured = measured_bodies([body.name for body in config.bodies()], run.seed)
+        self.total, self.every, self.candidates = run.generations, run.center_every, run.candidates
+        self.check_steps = len(measured) * run.select_repeats * judge.steps  # one solution's measure
+        self.cost_ratio = STEP_COST.get(judge.integrator, 1.0) / STEP_COST.get(training.integrator, 1.0)
+        self.generations = 0
+        self.train_seconds = self.train_steps = 0.0
+        self.judge_seconds = self.judge_steps = 0.0
+
+    def add(self, stats: GenerationStats, interval: float) -> None:
+        """``stats`` of a generation shown ``interval`` seconds after the one before (or the start)."""
+        self.generations += 1
+        self.train_seconds += stats.wall_seconds
+        self.train_steps += stats.physics_steps
+        if stats.center_measure is not None:
+            self.judge_seconds += max(0.0, interval - stats.wall_seconds)
+            self.judge_steps += self.check_steps
+
+    def seconds(self, generation: int) -> float:
+        if not self.generations or not self.train_steps:
+            return math.nan
+        per_step = self.train_seconds / self.train_steps
+        judge_per_step = self.judge_seconds / self.judge_steps if self.judge_steps else per_step * self.cost_ratio
+        checks = (self.total // self.every - generation // self.every) if self.every else 0
+        judged = (checks + self.candidates) * self.check_steps
+        return (self.total - generation) * self.train_seconds / self.generations + judged * judge_per_step
+
+
 class ProgressDisplay(Observer):
     """A rich progress bar per generation on a terminal; one plain line per generation otherwise."""
 
@@ -155,14 +198,16 @@ class ProgressDisplay(Observer):
         self.console = console
         self.progress: Progress | None = None
         self.task = None
-        self.session_seconds = 0.0
         self.session_generations = 0
         self.started_at = 0.0
+        self.shown_at = 0.0
+        self.time_left: TimeLeft | None = None
 
     def started(self, info: RunInfo) -> None:
         run = info.config.run
         self.info = info
-        self.started_at = time.perf_counter()
+        self.started_at = self.shown_at = time.perf_counter()
+        self.time_left = TimeLeft(info.config)
         if info.done >= info.total:
             return
         threads = f"{info.engine_threads} threads in {info.where}" if info.engine_threads else info.where
@@ -188,9 +233,11 @@ class ProgressDisplay(Observer):
                                                best="-", median="-", speed="-", left="?")
 
     def generation(self, stats: GenerationStats) -> None:
-        self.session_seconds += stats.wall_seconds
+        now = time.perf_counter()
         self.session_generations += 1
-        left = (self.info.total - stats.generation) * self.session_seconds / self.session_generations
+        self.time_left.add(stats, now - self.shown_at)
+        self.shown_at = now
+        left = self.time_left.seconds(stats.generation)
         fields = dict(best=f"{stats.best:.4g}", median=f"{stats.median:.4g}",
                       speed=f"{stats.steps_per_second:,.0f}", left=_clock(left))
         if self.progress is not None:

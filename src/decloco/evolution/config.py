@@ -43,7 +43,9 @@ from decloco.simulation.engine import WARP_DEVICES
 from decloco.simulation.factory import BACKENDS
 from decloco.userfiles import read_user_text
 
-PRESETS = ("paper", "quick", "smoke")
+# The presets are the TOML files of decloco/presets/: a new one is one file. The paper's first.
+PRESETS = tuple(sorted((entry.name[:-5] for entry in resources.files("decloco.presets").iterdir()
+                        if entry.name.endswith(".toml")), key=lambda name: (name != "paper", name)))
 SECTIONS = ("run", "simulation", "fitness", "optimizer", "judge")
 RANKINGS = ("centered", "linear", "nes", "normalized", "raw")  # evotorch.tools.ranking.rankers
 ALGORITHMS = ("pgpe", "snes", "cmaes")

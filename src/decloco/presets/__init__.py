@@ -1,1 +1,1 @@
-"""Training presets (TOML): paper, quick, smoke."""
+"""Training presets, one TOML file each: paper (the paper's), quick, demo (`decloco demo`'s), smoke."""

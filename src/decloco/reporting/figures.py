@@ -15,6 +15,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
+from matplotlib.ticker import MaxNLocator
 
 from decloco.controllers import CONTROLLERS
 from decloco.atomic import atomic_output
@@ -39,6 +40,7 @@ def kinetics_figure(generations: dict[str, np.ndarray], title: str) -> Figure:
         axes.plot(x[measured], centre[measured], color="#d62728", marker="o", markersize=3, linewidth=1.4,
                   label="centre, perturbed episodes")
     axes.set(xlabel="generation", ylabel="fitness", title=title)
+    axes.xaxis.set_major_locator(MaxNLocator(integer=True))  # generations are whole numbers
     _fitness_scale(axes, np.concatenate([best, worst, centre[measured]]))
     axes.legend(loc="lower right")
     return figure
@@ -73,6 +75,7 @@ def ablation_figure(curves: Sequence[tuple[str, str, dict[str, np.ndarray]]]) ->
                       label=f"_{label}: best so far")
             styles["best so far"] = Line2D([], [], color="grey", linewidth=0.8, linestyle="--")
     axes.set_yscale("symlog", linthresh=SYMLOG_THRESHOLD)
+    axes.xaxis.set_major_locator(MaxNLocator(integer=True))
     axes.set(xlabel="generation", ylabel="fitness (symlog)",
              title="Fitness kinetics by controller (band: worst to best seen so far)")
     handles, labels = axes.get_legend_handles_labels()
