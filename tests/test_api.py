@@ -62,6 +62,8 @@ def test_evaluate_gives_the_numbers_of_decloco_evaluate(run_cli):
     again = decloco.evaluate(solution.params[None], "spider", controller="decloco", repeats=3, threads=1,
                              simulation=solution.simulation, seconds=1.0)
     assert np.array_equal(again.bodies["spider"].terms["displacement_x"], report.bodies["spider"].terms["displacement_x"])
+    listed = decloco.evaluate(solution, ["spider"], repeats=3, threads=1, seconds=1.0)  # names as a list
+    assert np.array_equal(listed.bodies["spider"].terms["displacement_x"], report.bodies["spider"].terms["displacement_x"])
     with pytest.raises(decloco.UserError, match="controller="):
         decloco.evaluate(solution.params[None], "spider")
     with pytest.raises(decloco.UserError, match="holds decloco parameters, not scn0"):
@@ -71,10 +73,16 @@ def test_evaluate_gives_the_numbers_of_decloco_evaluate(run_cli):
 
 
 def test_train_and_resume_return_the_run_as_the_command_writes_it(tmp_path, run_cli):
-    run = decloco.train(tmp_path / "api", preset="smoke", generations=1, threads=1, progress=False)
+    run = decloco.train(tmp_path / "api", preset="smoke", generations=1, threads=1, progress=False,
+                        log=["tensorboard"])
     assert isinstance(run, Run) and run.generations["generation"].tolist() == [1]
-    run = decloco.resume(run.path, generations=2, progress=False)
+    run = decloco.resume(run.path, generations=2, progress=False)  # with the trackers it was started with
     assert run.generations["generation"].tolist() == [1, 2]
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(run.path / "tensorboard"))
+    events.Reload()
+    assert [event.step for event in events.Scalars("fitness/best")] == [1, 2]
     code, _, err = run_cli("train", "--preset", "smoke", "--threads", "1", "--out", str(tmp_path / "cli"))
     assert code == 0, err
     cli = decloco.load(tmp_path / "cli")
@@ -115,3 +123,29 @@ def test_training_imports_evotorch_without_its_optional_loggers_and_leaves_them_
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split("\n")
     assert out[0] == "[] None None"
     assert out[1].startswith("True")  # whichever of them is installed still imports afterwards
+
+
+def test_an_observer_that_fails_to_start_closes_the_ones_started_before_it(tmp_path):
+    """A tracker that cannot open its store stops the run in its own words, and the observers
+    already started (another tracker, the progress display) hear that the run finished."""
+    from decloco.evolution import Observer
+
+    class Recording(Observer):
+        def __init__(self):
+            self.events = []
+
+        def started(self, info):
+            self.events.append("started")
+
+        def finished(self, info, completed):
+            self.events.append(("finished", completed))
+
+    class Broken(Observer):
+        def started(self, info):
+            raise decloco.UserError("the tracker's store is gone")
+
+    recording, after = Recording(), Recording()
+    with pytest.raises(decloco.UserError, match="store is gone"):
+        decloco.train(tmp_path / "run", preset="smoke", generations=1, threads=1, progress=False,
+                      observers=(recording, Broken(), after))
+    assert recording.events == ["started", ("finished", False)] and after.events == []

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import imageio.v3 as iio
 import numpy as np
@@ -22,7 +23,8 @@ def test_demo_with_the_smoke_preset_leaves_every_artefact(run_cli, tmp_path):
     assert len(iio.imread(out / "gecko.mp4")) > 1
     assert f"In {out}/" in stdout
     closing = stdout.strip().splitlines()[-1]  # this run beside the shipped model, on the same six bodies
-    assert closing.startswith("Beside the shipped model") and "models/decloco.json" in closing
+    assert closing.startswith("Beside the shipped model")
+    assert re.search(r"; models/decloco\.json [+-]\d", closing) and closing.count(" of 6") == 2  # both measured
     assert all(name in closing for name in ("babya", "insect", "spider", "ant", "babyb", "gecko"))
     assert "sample of generation" in stdout or "centre at generation" in stdout  # the title names best.json's solution
 
@@ -54,6 +56,7 @@ def test_the_time_left_counts_the_centre_checks_and_the_selection_from_the_first
     assert left.seconds(1) == pytest.approx(19 * 20.0 + (4 + 4) * check * prior)
     for generation in (2, 3, 4):
         left.add(_stats(generation, 20.0, steps, False), 20.5)
-    left.add(_stats(5, 20.0, steps, True), 20.0 + 30.0)  # the check took 30 s beyond the generation
-    assert left.seconds(5) == pytest.approx(15 * 20.0 + (3 + 4) * 30.0)
-    assert left.seconds(20) == pytest.approx(4 * 30.0)  # after the last generation: the selection
+    # generations 2-4 took 0.5 s beyond themselves (writes); the check 30 s beyond its generation
+    left.add(_stats(5, 20.0, steps, True), 20.0 + 30.0)
+    assert left.seconds(5) == pytest.approx(15 * 20.5 + (3 + 4) * 29.5)
+    assert left.seconds(20) == pytest.approx(4 * 29.5)  # after the last generation: the selection

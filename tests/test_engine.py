@@ -253,3 +253,25 @@ def test_the_live_episode_a_viewer_shows_is_the_engines_episode(spider, name):
         pass
     np.testing.assert_array_equal(live.targets, perturbed.targets[0])
     assert live.displacement_x == perturbed.displacement_x[0] != plain.displacement_x[0]
+
+
+def test_the_live_episode_diverges_where_the_engine_does():
+    """An episode MuJoCo resets mid-way (its acceleration blew up) is diverged in the viewer too:
+    the same targets, dx 0 as the engine counts it, and the episode's clock not restarted."""
+    from decloco.bodies import resolve_body
+    from decloco.controllers import random_params as uniform_params
+    from decloco.simulation.live import LiveEpisode
+
+    config = SimulationConfig(seconds=3.0, integrator="euler", timestep=0.01, torque_limited=False)
+    robot = build_model(resolve_body("spider"), **config.model_options())
+    controller = make_controller("decloco")
+    params = uniform_params(controller, 16, seed=0)[12:13] * 100  # blows up at 1.64 s
+    with Engine([robot], config=config, threads=1) as engine:
+        (episodes,) = engine.run(controller, params)
+    assert episodes.diverged[0]  # the case under test: the engine saw a blow-up
+    live = LiveEpisode(robot, controller, params[0], config)
+    while live.step():
+        pass
+    assert live.diverged and live.displacement_x == episodes.displacement_x[0] == 0.0
+    assert live.time == pytest.approx(config.seconds)
+    np.testing.assert_array_equal(live.targets, episodes.targets[0])

@@ -99,3 +99,17 @@ def test_view_shows_the_gait_live_and_answers_its_keys(display, tmp_path, run_cl
                            "--threads", "1", "--json")
     measured = json.loads(out)["bodies"]["spider"]["median"]["displacement_x"][0]
     assert f"dx {measured:+.3f} m" in ended
+
+
+def test_view_picks_the_first_body_of_a_run_trained_on_a_body_set(run_cli, monkeypatch, tmp_path):
+    """Without --body, the first training body, also where the run named its bodies by a set."""
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    document = json.loads(MODEL.read_text())
+    document["config"]["run"]["bodies"] = ["generated:3:1"]
+    pooled = tmp_path / "pooled.json"
+    pooled.write_text(json.dumps(document))
+    code, _, err = run_cli("view", str(pooled))
+    assert code == 1 and "needs a display" in err  # got as far as the window: the body was found
+    code, _, err = run_cli("view", str(MODEL), "--seed", "-1")
+    assert code != 0 and err.count("\n") == 1 and "--seed" in err

@@ -51,10 +51,12 @@ def train(out: str | Path, *, preset: str = "quick", config: str | Path | Config
     override the preset's) or a ``Config`` used as it is; ``**run``: [run] keys, as
     ``decloco train``'s flags set them (controller, bodies, generations, popsize, seed, threads,
     actors, ...); sections: any other section's keys, e.g. ``{"simulation": {"backend": "warp"}}``.
-    Every value is checked as the command line checks it. observers: ``evolution.Observer``s told
-    of every generation; progress: the command line's progress display.
+    Every value is checked as the command line checks it; ``log=["tensorboard", ...]`` (``[run]
+    log``) logs to those experiment trackers too (docs/trackers.md). observers: more
+    ``evolution.Observer``s told of every generation; progress: the command line's progress display.
     """
     from decloco.evolution.runner import train as run_training
+    from decloco.trackers import make_trackers
 
     if isinstance(config, Config):
         if run or sections:
@@ -67,7 +69,9 @@ def train(out: str | Path, *, preset: str = "quick", config: str | Path | Config
                 run["bodies"] = [name.strip() for name in run["bodies"].split(",") if name.strip()]
             overrides["run"] = {**overrides.get("run", {}), **run}
         settings = load_config(preset=preset, config_file=config, overrides=overrides or None)
-    path = run_training(settings, out, ray_address=ray_address, observers=_observers(observers, progress))
+    trackers = make_trackers(settings.run.log)  # each library imports, before anything is written
+    path = run_training(settings, out, ray_address=ray_address,
+                        observers=_observers((*trackers, *observers), progress))
     return load_run(path)
 
 
@@ -75,15 +79,17 @@ def resume(path: str | Path, *, generations: int | None = None, threads: int | N
            actors: int | None = None, observers: Sequence[Observer] = (), progress: bool = True,
            ray_address: str | None = None) -> Run:
     """Continue the run in ``path`` exactly where its checkpoint left it (to ``generations`` in
-    all, default its own); returns it."""
+    all, default its own), with the experiment trackers it was started with; returns it."""
     from decloco.evolution.runner import resume as resume_training
+    from decloco.trackers import make_trackers, recorded_trackers
 
+    trackers = make_trackers(recorded_trackers(path))
     resume_training(path, generations=generations, threads=threads, actors=actors, ray_address=ray_address,
-                    observers=_observers(observers, progress))
+                    observers=_observers((*trackers, *observers), progress))
     return load_run(path)
 
 
-def evaluate(source: Source | np.ndarray, bodies: str | Sequence[Body] | None = None, *,
+def evaluate(source: Source | np.ndarray, bodies: str | Sequence[str] | Sequence[Body] | None = None, *,
              controller: str | Controller | None = None, repeats: int = 16, perturb: float | None = DEFAULT_SIGMA,
              noise: float | None = None, seed: int = 0, seconds: float | None = None, threads: int | None = None,
              simulation: SimulationConfig | None = None) -> Report:
@@ -116,6 +122,8 @@ def evaluate(source: Source | np.ndarray, bodies: str | Sequence[Body] | None = 
         physics = dataclasses.replace(physics, seconds=seconds)
     if bodies is None:
         bodies = "train,test" if not isinstance(source, np.ndarray) else "train"
+    if not isinstance(bodies, str) and all(isinstance(body, str) for body in bodies):
+        bodies = ",".join(bodies)  # names, sets or body files, as in a comma-separated body set
     selected = body_set(bodies, training) if isinstance(bodies, str) else list(bodies)
     return evaluate_solutions(chosen, params, selected, simulation=physics, fitness=fitness, training=training,
                               repeats=repeats, noise=noise, perturb=None if noise is not None else perturb,

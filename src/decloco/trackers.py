@@ -553,3 +553,14 @@ def make_trackers(names: Sequence[str]) -> tuple[Tracker, ...]:
     """A tracker per name (checked: ``check_trackers``), in the order given."""
     check_trackers(names)
     return tuple(TRACKERS[name].tracker() for name in names)
+
+
+def recorded_trackers(run: str | Path) -> tuple[str, ...]:
+    """The trackers the run directory ``run`` was started with (its checkpoint's ``[run] log``), which
+    a resume keeps; () for a run that cannot be read, which the resume then refuses in its own words."""
+    from decloco.evolution.rundir import CHECKPOINT_FILE, read_checkpoint
+
+    try:
+        return tuple(read_checkpoint(Path(run) / CHECKPOINT_FILE).config.run.log)
+    except UserError:
+        return ()

@@ -1,7 +1,7 @@
 """``decloco demo``: the tool's main job end to end, in a coffee break on a laptop.
 
-Trains the demo preset (SNES on implicitfast physics, judged on RK4: about 13 minutes in all on
-2 cores), then writes into the run directory what a researcher looks at: the evaluation on
+Trains the demo preset (SNES on implicitfast physics, judged on RK4: 9 min 13 s in all, measured on
+a fresh clone of a 2-core machine), then writes into the run directory what a researcher looks at: the evaluation on
 every standard body, the paper's figures, and a video of the gait on a body the controller never
 saw; at the end, one line sets the new controller beside the shipped ``models/decloco.json`` on
 the same six bodies. Each step is the command of the same name.

@@ -110,12 +110,9 @@ def train_command(preset, config_file, controller, bodies, generations, popsize,
 def _resumed_trackers(run: Path, logs: list[str]) -> tuple[str, ...]:
     """The trackers of the run to resume (its checkpoint's [run] log); --log may name them again,
     never another. A run that cannot be read is left to ``resume`` to refuse in its own words."""
-    from decloco.evolution.rundir import CHECKPOINT_FILE, read_checkpoint
+    from decloco.trackers import recorded_trackers
 
-    try:
-        names = read_checkpoint(run / CHECKPOINT_FILE).config.run.log
-    except UserError:
-        return ()
+    names = recorded_trackers(run)
     added = [name for name in dict.fromkeys(logs) if name not in names]
     if added:
         kept = ", ".join(names) or "none"
@@ -158,9 +155,10 @@ STEP_COST = {"rk4": 3.0, "implicitfast": 1.0, "euler": 1.0}
 class TimeLeft:
     """The time a run has left, from its first generation on: the generations still to run at the
     pace measured so far, plus the centre checks still due and the final selection, which run on
-    the judge's physics ([judge]): their pace is measured from the checks already made (the time
-    between two generations beyond the generation itself), or before any, the training's pace
-    scaled by ``STEP_COST``."""
+    the judge's physics ([judge]). Their pace is measured from the checks already made (the time
+    between two generations beyond the generation itself and beyond what a generation without a
+    check takes besides its own time: the run directory's and the trackers' writes), or, before
+    any, is the training's pace scaled by ``STEP_COST``."""
 
     def __init__(self, config: Config):
         run, judge, training = config.run, config.judge_simulation, config.simulation
@@ -170,25 +168,34 @@ class TimeLeft:
         self.cost_ratio = STEP_COST.get(judge.integrator, 1.0) / STEP_COST.get(training.integrator, 1.0)
         self.generations = 0
         self.train_seconds = self.train_steps = 0.0
-        self.judge_seconds = self.judge_steps = 0.0
+        self.judge_steps = 0
+        self.checks_beyond: list[float] = []  # each check's time beyond its generation, writes included
+        self.writes_seconds, self.writes_count = 0.0, 0  # time beyond generations without a check
 
     def add(self, stats: GenerationStats, interval: float) -> None:
         """``stats`` of a generation shown ``interval`` seconds after the one before (or the start)."""
         self.generations += 1
         self.train_seconds += stats.wall_seconds
         self.train_steps += stats.physics_steps
+        beyond = max(0.0, interval - stats.wall_seconds)
         if stats.center_measure is not None:
-            self.judge_seconds += max(0.0, interval - stats.wall_seconds)
+            self.checks_beyond.append(beyond)
             self.judge_steps += self.check_steps
+        elif self.generations > 1:  # the first one's time beyond it is the start of the run
+            self.writes_seconds += beyond
+            self.writes_count += 1
 
     def seconds(self, generation: int) -> float:
         if not self.generations or not self.train_steps:
             return math.nan
+        writes = self.writes_seconds / self.writes_count if self.writes_count else 0.0
         per_step = self.train_seconds / self.train_steps
-        judge_per_step = self.judge_seconds / self.judge_steps if self.judge_steps else per_step * self.cost_ratio
+        judged_seconds = sum(max(0.0, beyond - writes) for beyond in self.checks_beyond)
+        judge_per_step = judged_seconds / self.judge_steps if self.judge_steps else per_step * self.cost_ratio
         checks = (self.total // self.every - generation // self.every) if self.every else 0
         judged = (checks + self.candidates) * self.check_steps
-        return (self.total - generation) * self.train_seconds / self.generations + judged * judge_per_step
+        per_generation = self.train_seconds / self.generations + writes
+        return (self.total - generation) * per_generation + judged * judge_per_step
 
 
 class ProgressDisplay(Observer):

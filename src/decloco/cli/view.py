@@ -19,8 +19,8 @@ import time
 
 import click
 
-from decloco.bodies import resolve_body
-from decloco.cli.options import SECONDS, FloatRange, with_seconds
+from decloco.bodies import body_set, resolve_body
+from decloco.cli.options import SECONDS, SEED, FloatRange, with_seconds
 from decloco.errors import UserError
 from decloco.limits import MAX_PERTURBATION
 from decloco.reporting.runs import load_solution
@@ -40,14 +40,15 @@ def register(cli: click.Group) -> None:
 @click.option("--seconds", type=SECONDS, help="Episode length (default: the run's).")
 @click.option("--perturb", type=FloatRange(min=0.0, max=MAX_PERTURBATION, min_open=True), default=DEFAULT_SIGMA,
               show_default=True, metavar="SIGMA", help="The σ in rad of the micro-perturbed episodes key P starts.")
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+@click.option("--seed", type=SEED, default=0, show_default=True,
               help="Seed of the perturbed episodes' draws (as decloco evaluate --seed).")
 @click.option("--speed", type=FloatRange(min=0.05, max=20.0), default=1.0, show_default=True,
               help="Simulated seconds per wall-clock second (1: real time).")
 def view(source, body, seconds, perturb, seed, speed) -> None:
     """Watch a solution walk on BODY in MuJoCo's viewer, live (Space: pause, R: restart, P: perturbed)."""
     solution = load_solution(source)
-    robot_body = resolve_body(body or solution.training_bodies[0])
+    # the first training body: a run's bodies may be sets (train, generated:N:S, a folder)
+    robot_body = resolve_body(body) if body else body_set(",".join(solution.training_bodies))[0]
     simulation = with_seconds(solution.simulation, seconds)
     check_display()
     import mujoco.viewer  # opens GLFW: only once a display is known to be there

@@ -109,10 +109,12 @@ def _drive(run: RunDirectory, training: Training, where: str, observers: tuple[O
         for observer in everyone:
             observer.generation(stats)
 
-    for observer in everyone:
-        observer.started(info)
+    started: list[Observer] = []  # told that the run started: these, and only these, hear that it finished
     completed = False
     try:
+        for observer in everyone:
+            observer.started(info)  # a tracker may fail to open (its store, its network): the ones before it close
+            started.append(observer)
         try:
             training.run(info.total, on_generation)
         except Exception as error:
@@ -131,7 +133,7 @@ def _drive(run: RunDirectory, training: Training, where: str, observers: tuple[O
         info.resume_told = True
         raise
     finally:
-        for observer in everyone:
+        for observer in started:
             observer.finished(info, completed)
 
 

@@ -3,8 +3,8 @@
 The engine runs batches through MuJoCo's C rollout; a person watching needs one episode on one
 ``MjData`` that a window can draw between control steps. ``LiveEpisode`` steps it with
 ``mj_step`` in the engine's arithmetic (the same observations, warm start, target noise and
-clipping), so what the viewer shows is the episode the engine measures: its targets and final
-position equal the engine's bit for bit (tests/test_engine.py).
+clipping, divergence rule), so what the viewer shows is the episode the engine measures: its
+targets and final displacement equal the engine's bit for bit (tests/test_engine.py).
 """
 
 from __future__ import annotations
@@ -57,6 +57,7 @@ class LiveEpisode:
         self.start = self.data.qpos[:3].copy()
         self.prepared, self.memory = self.controller.prepare(self.params, self._layout, self.config.num_controls)
         self.step_index = 0
+        self._steps = 0  # physics steps done
         self.diverged = False
         self.targets = np.zeros((self.config.num_controls, self.robot.num_hinges))
 
@@ -66,7 +67,8 @@ class LiveEpisode:
 
     @property
     def time(self) -> float:
-        return float(self.data.time)
+        """Simulated seconds so far (the episode's clock: MuJoCo's restarts when it resets a blow-up)."""
+        return self._steps * self.model.opt.timestep
 
     @property
     def displacement_x(self) -> float:
@@ -97,13 +99,20 @@ class LiveEpisode:
             action = np.zeros_like(action)
         self.targets[step] = action
         self.data.ctrl[:] = action
-        done = step * config.control_period
+        dt = self.model.opt.timestep
         previous_qvel = self.data.qvel.copy()
-        for _ in range(min(config.control_period, config.steps - done)):
+        for _ in range(min(config.control_period, config.steps - self._steps)):
             previous_qvel = self.data.qvel.copy()
             mujoco.mj_step(self.model, self.data)
-        self.data.qacc_warmstart[:] = (self.data.qvel - previous_qvel) / self.model.opt.timestep
-        if not np.isfinite(self.data.qpos).all():
+            self._steps += 1
+        self.data.qacc_warmstart[:] = (self.data.qvel - previous_qvel) / dt
+        # As the engine does: MuJoCo resets an episode whose acceleration blew up (its clock restarts
+        # at 0); such an episode, or one gone non-finite, counts as diverged and goes back to rest.
+        finite = all(np.isfinite(array).all() for array in (self.data.qpos, self.data.qvel, self.data.act))
+        if not finite or abs(self.data.time - self._steps * dt) > dt / 2:
             self.diverged = True
+            mujoco.mj_setState(self.model, self.data, self._rest, FULLPHYSICS)
+            mujoco.mj_forward(self.model, self.data)
+            self.data.qacc_warmstart[:] = 0.0
         self.step_index += 1
         return True
