@@ -12,6 +12,7 @@ import csv
 import importlib.util
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -166,6 +167,9 @@ def test_mlflow_logs_every_generation_the_config_and_the_artifacts(tracked):
     assert found.data.tags["decloco.selected"] == json.loads((tracked / "best.json").read_text())["selected"]
     artifacts = {item.path for item in client.list_artifacts(run_id)} | {item.path for item in client.list_artifacts(run_id, "figures")}
     assert {"best.json", "config.toml", "figures/fig6_kinetics.png"} <= artifacts
+    videos = [item.path for item in client.list_artifacts(run_id, "videos")]
+    assert videos == ["videos/gait-spider.mp4"]  # the selected model's gait on the first training body
+    assert (tracked / "gait-spider.mp4").stat().st_size > 0
     stored = Path(client.download_artifacts(run_id, "best.json", str(tracked.parent)))
     assert stored.read_text() == (tracked / "best.json").read_text()
     assert (tracked / "mlflow" / "artifacts").is_dir()  # the artifacts stay in the run directory
@@ -187,7 +191,7 @@ def test_wandb_logs_every_generation_offline_and_the_files(tracked):
             kinds.append(record.WhichOneof("record_type"))
         assert kinds[0] == "header" and kinds[-1] == "exit", kinds
     files = {path.name for path in (sessions[0] / "files").iterdir()}
-    assert {"best.json", "config.toml", "fig6_kinetics.png"} <= files
+    assert {"best.json", "config.toml", "fig6_kinetics.png", "gait-spider.mp4"} <= files
 
 
 # --- refusals: one line, nothing written --------------------------------------------------------
@@ -339,3 +343,26 @@ def test_a_tracker_that_cannot_write_stops_the_run_in_one_line_and_resume_catche
     code, _, stderr = run_cli("train", "--resume", str(run))
     assert code == 0, stderr
     assert_every_generation_once(run, "tensorboard", live=(1, 3))
+
+
+def test_a_machine_that_cannot_draw_gets_no_video_and_the_run_goes_on(tracked, tmp_path, monkeypatch, capsys):
+    """The gait video is a look, not a result: where OpenGL cannot draw, one line says how to film
+    it later and the trackers carry on without it."""
+    import decloco.reporting.video as video
+    from decloco.reporting.runs import load_run
+    from decloco.trackers import gait_video
+
+    run = tmp_path / "copy"
+    shutil.copytree(tracked, run, ignore=shutil.ignore_patterns("gait-*.mp4", "mlflow", "wandb", "tensorboard"))
+
+    def cannot_draw(*args, **kwargs):
+        raise RuntimeError("no EGL display")
+
+    monkeypatch.setattr(video, "render_video", cannot_draw)
+    config = load_run(run).best.metadata["config"]
+    from decloco.evolution.config import config_from_dict
+
+    assert gait_video(run, config_from_dict(config)) is None
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no EGL display" in err and "decloco render" in err
+    assert not list(run.glob("gait-*.mp4"))

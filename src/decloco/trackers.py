@@ -33,6 +33,7 @@ import os
 import re
 import shutil
 import struct
+import sys
 import tempfile
 import time
 import uuid
@@ -141,6 +142,7 @@ class Tracker(Observer):
 
     name = ""
     rewrites = False
+    videos = False  # the tracker keeps files: it gets the selected model's gait as a video (gait_video)
 
     def started(self, info: RunInfo) -> None:
         self.path, self.config = info.path, info.config
@@ -197,6 +199,10 @@ class Tracker(Observer):
         with tempfile.TemporaryDirectory(prefix="decloco-figures-") as folder:
             (png,) = save_figure(figure, Path(folder) / FIGURE, formats=("png",))
             self.write_end(int(document["generation"]), document, figure, png)
+        if self.videos:
+            video = gait_video(self.path, self.config)
+            if video is not None:
+                self.write_video(int(document["generation"]), video)
 
     @contextlib.contextmanager
     def _guard(self, what: str) -> Iterator[None]:
@@ -230,8 +236,37 @@ class Tracker(Observer):
     def write_end(self, generation: int, document: dict, figure, png: Path) -> None:
         raise NotImplementedError
 
+    def write_video(self, generation: int, video: Path) -> None:
+        """(``videos``) keep ``video``, the gait of the run's selected model."""
+
     def close(self, completed: bool) -> None:
         pass
+
+
+VIDEO_SIZE, VIDEO_FPS = (320, 240), 15.0  # small: a look at the gait, not decloco render's film
+
+
+def gait_video(run: Path, config: Config) -> Path | None:
+    """The selected model (best.json) on the run's first training body, filmed once into the run
+    directory (``gait-BODY.mp4``; every tracker of the run keeps the same file), on the judge's
+    physics. None, with one line on stderr, where OpenGL cannot draw here (a server without EGL
+    or OSMesa): the run is not stopped for a video, which ``decloco render`` can make later."""
+    from decloco.reporting.runs import load_solution
+    from decloco.reporting.video import render_video
+
+    body = config.bodies()[0]
+    output = run / f"gait-{body.name}.mp4"
+    if output.is_file():
+        return output
+    solution = load_solution(run)
+    try:
+        render_video(solution.controller, solution.params, body, output, simulation=solution.simulation,
+                     size=VIDEO_SIZE, fps=VIDEO_FPS)
+    except Exception as error:  # no OpenGL context here: say so and go on
+        print(f"decloco: no video of the gait for the trackers ({_first_line(error)}); "
+              f"decloco render {run} --body {body.name} -o gait.mp4 films it", file=sys.stderr)
+        return None
+    return output
 
 
 def _selection(path: Path) -> dict | None:
@@ -349,6 +384,7 @@ class MlflowTracker(Tracker):
     the history of the marker metric says which generations the run holds."""
 
     name = "mlflow"
+    videos = True
 
     def open(self, info: RunInfo) -> set[int]:
         _quiet("alembic", "mlflow")
@@ -419,6 +455,9 @@ class MlflowTracker(Tracker):
                               metrics=[Metric(SELECTION, float(document["fitness"]), int(time.time() * 1000), generation)])
         self.ends.add(generation)
 
+    def write_video(self, generation: int, video: Path) -> None:
+        self.client.log_artifact(self.run_id, str(video), "videos")
+
     def close(self, completed: bool) -> None:
         self.client.set_terminated(self.run_id, "FINISHED" if completed else "KILLED")
 
@@ -480,6 +519,7 @@ class WandbTracker(Tracker):
     logs say which generations the run holds, and steps only go up."""
 
     name = "wandb"
+    videos = True
 
     def open(self, info: RunInfo) -> set[int]:
         import wandb
@@ -510,6 +550,11 @@ class WandbTracker(Tracker):
         for source in (self.path / BEST_FILE, self.path / CONFIG_FILE, png):
             shutil.copyfile(source, files / source.name)
             self.run.save(str(files / source.name), base_path=str(files), policy="now")
+
+    def write_video(self, generation: int, video: Path) -> None:
+        files = Path(self.run.dir)
+        shutil.copyfile(video, files / video.name)
+        self.run.save(str(files / video.name), base_path=str(files), policy="now")
 
     def close(self, completed: bool) -> None:
         self.run.finish(exit_code=0 if completed else 1)
