@@ -11,6 +11,7 @@ import csv
 import errno
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -69,15 +70,28 @@ def small_disk(tmp_path):
 
 
 def wait_for_checkpoint(run: Path, generation: int, timeout: float = 300.0) -> None:
-    """Return once ``run``'s checkpoint holds ``generation`` (or after ``timeout`` seconds)."""
+    """Return once ``run``'s checkpoint holds ``generation`` or a later one (or after ``timeout`` seconds)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         try:
-            if read_checkpoint(run / "checkpoint.pkl").generation == generation:
+            if read_checkpoint(run / "checkpoint.pkl").generation >= generation:
                 return
         except Exception:  # not written yet, or being replaced
             pass
         time.sleep(0.05)
+
+
+def kill_at_checkpoint(process: subprocess.Popen, run: Path, generation: int = 1) -> None:
+    """Once ``run``'s checkpoint holds ``generation``, kill -9 the process group of ``process`` (started
+    with ``start_new_session``: the training and whatever it started) and wait for it."""
+    try:
+        wait_for_checkpoint(run, generation)
+        os.killpg(process.pid, signal.SIGKILL)
+        process.wait(timeout=30)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
 
 
 def fill(disk: Path) -> Path:

@@ -25,7 +25,7 @@ from decloco.evolution import config as config_module
 from decloco.evolution import load_config
 from decloco.evolution.rundir import RunDirectory, read_checkpoint
 from decloco.trackers import TRACKERS, physics_steps_per_generation, wandb_history, wandb_records
-from test_faults import wait_for_checkpoint
+from test_faults import kill_at_checkpoint
 
 MISSING = [name for name in ("tensorboard", "mlflow", "wandb") if importlib.util.find_spec(name) is None]
 # `make setup` installs the trackers extra; without it only the refusals below can run.
@@ -248,14 +248,7 @@ def test_kill_9_mid_run_then_resume_leaves_each_generation_once_in_every_tracker
     run = tmp_path / "killed"
     process = subprocess.Popen([*DECLOCO, "train", "--preset", "smoke", "--config", str(config), "--out", str(run)],
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=ENV, start_new_session=True)
-    try:
-        wait_for_checkpoint(run, 1)
-        os.killpg(process.pid, signal.SIGKILL)  # the training and its W&B service, wherever they were
-        process.wait(timeout=30)
-    finally:
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait()
+    kill_at_checkpoint(process, run, 1)  # the training and its W&B service, wherever they were
     assert process.returncode == -signal.SIGKILL, process.stderr.read().decode()
     resumed = train("--resume", str(run))  # no --log: the run's own trackers
     assert resumed.returncode == 0, resumed.stderr

@@ -29,6 +29,7 @@ from decloco.evolution.config import config_from_dict
 from decloco.evolution.rundir import read_checkpoint
 from decloco.fitness import FitnessConfig
 from decloco.simulation import SimulationConfig
+from test_faults import kill_at_checkpoint
 
 DECLOCO = [str(Path(sys.executable).with_name("decloco"))]  # the console script of this venv
 # EvoTorch still calls torch.jit.script, which this torch deprecates: not ours to fix.
@@ -240,19 +241,7 @@ def test_kill_9_mid_run_then_resume_equals_uninterrupted(tmp_path, smoke3_file, 
         [*DECLOCO, "train", "--preset", "smoke", "--config", str(smoke3_file), "--out", str(out)],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True,
     )
-    try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and process.poll() is None:
-            checkpoint = out / "checkpoint.pkl"
-            if checkpoint.exists() and read_checkpoint(checkpoint).generation >= 1:
-                break
-            time.sleep(0.02)
-        process.send_signal(signal.SIGKILL)
-        process.wait(timeout=30)
-    finally:
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait()
+    kill_at_checkpoint(process, out, 1)
     assert process.returncode == -signal.SIGKILL, process.stderr.read().decode()
     done = read_checkpoint(out / "checkpoint.pkl").generation
     assert 1 <= done < 3

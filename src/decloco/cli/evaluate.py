@@ -10,14 +10,13 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
-from decloco.bodies import TRAIN_BODIES
+from decloco.api import evaluate as measure
 from decloco.cli.options import (SEED, SECONDS, ControllerChoice, FloatRange, IntRange, backend_options, every_core_if_zero,
                                  threads_option, with_backend, with_seconds)
 from decloco.controllers import make_controller, random_params
 from decloco.errors import UserError
-from decloco.fitness import FitnessConfig
 from decloco.limits import check_batch
-from decloco.reporting.evaluation import GROUP_TITLES, GROUPS, Report, evaluate_solutions, select_bodies
+from decloco.reporting.evaluation import GROUP_TITLES, GROUPS, Report, select_bodies
 from decloco.reporting.runs import SavedSolution, load_solution
 from decloco.simulation import SimulationConfig
 from decloco.simulation.perturbation import DEFAULT_SIGMA
@@ -66,30 +65,22 @@ def evaluate(source, random_count, controller, bodies, repeats, perturb, determi
         perturb = None
     elif perturb is None:
         perturb = DEFAULT_SIGMA
+    episodes = dict(repeats=repeats, perturb=perturb, noise=noise, seed=seed, threads=every_core_if_zero(threads))
     if source is not None:
         solution = load_solution(source)
-        if controller is not None and controller != solution.controller.name:
-            raise UserError(f"{solution.path}: holds {solution.controller.name} parameters, not {controller}")
-        chosen, params = solution.controller, solution.params[None]
-        simulation, fitness, training = solution.simulation, solution.fitness, solution.training_bodies
         title = solution_title(solution)
-        bodies = "train,test" if bodies is None else bodies
+        simulation = with_backend(with_seconds(solution.simulation, seconds), backend, warp_device)
+        report = measure(solution, bodies, controller=controller, simulation=simulation, **episodes)
     else:
         chosen = make_controller(controller or "decloco")
-        params = None  # drawn once the batch is known to fit in memory
-        simulation, fitness, training = SimulationConfig(), FitnessConfig(), TRAIN_BODIES
         title = f"{random_count} random {chosen.name} solutions (seed {seed})"
-        bodies = "train" if bodies is None else bodies
-    simulation = with_backend(with_seconds(simulation, seconds), backend, warp_device)
-    selected = select_bodies(bodies, training)
-    if params is None:
+        simulation = with_backend(with_seconds(SimulationConfig(), seconds), backend, warp_device)
+        selected = select_bodies(bodies or "train")
+        # the batch must fit in memory before its parameters are drawn
         check_batch(random_count * repeats, simulation.num_controls, [body.num_hinges for body in selected],
                     copies=1 if noise is None and perturb is None else 2)
-        params = random_params(chosen, random_count, seed)
-    report = evaluate_solutions(
-        chosen, params, selected, simulation=simulation, fitness=fitness,
-        training=training, repeats=repeats, noise=noise, perturb=perturb, seed=seed, threads=every_core_if_zero(threads),
-    )
+        report = measure(random_params(chosen, random_count, seed), selected, controller=chosen, simulation=simulation,
+                         **episodes)
     if as_json:
         click.echo(json.dumps(report.to_json()))
     else:

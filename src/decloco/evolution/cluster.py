@@ -1,7 +1,7 @@
 """Ray for EvoTorch's actors: join an existing cluster, or start a private local one.
 
 Two EvoTorch 0.6.1 / Ray pitfalls are avoided here rather than left to ``ray.init()``'s
-defaults (README, "Using more machines: Ray"): a plain ``ray.init()`` reads ``ray_current_cluster`` in Ray's temp folder
+defaults (docs/training.md, "Using more machines: Ray"): a plain ``ray.init()`` reads ``ray_current_cluster`` in Ray's temp folder
 and, if a dead cluster left it behind, waits for that cluster forever; so a local cluster is
 started with ``address="local"`` in a fresh temp folder of its own (removed afterwards). And
 no actor ever asks for a GPU (see ``LocomotionProblem``).

@@ -79,7 +79,7 @@ class RunConfig:
 
 @dataclass(frozen=True)
 class OptimizerConfig:
-    """PGPE with ClipUp (README, "Training"); the defaults are the paper's (σ0 2.5, vmax σ0/15, α vmax/2)."""
+    """PGPE with ClipUp (docs/training.md); the defaults are the paper's (σ0 2.5, vmax σ0/15, α vmax/2)."""
 
     radius_init: float = 2.5
     max_speed: float = 2.5 / 15

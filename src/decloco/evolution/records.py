@@ -28,7 +28,7 @@ class Solution:
 
 @dataclass
 class PerturbedMeasure:
-    """Solutions measured on micro-perturbed episodes (README, "Why one episode is not a measurement").
+    """Solutions measured on micro-perturbed episodes (docs/measurement.md).
 
     fitness: (solutions,) the run's aggregate over its bodies of each body's mean fitness;
     bodies: body name -> {"displacement_x": (median, p10, p90) per solution as lists,

@@ -14,9 +14,9 @@ import numpy as np
 
 from decloco.bodies.geometry import HINGE_RANGE
 from decloco.bodies.layout import hinge_layout
-from decloco.bodies.mjcf import CORE_SENSOR_SIZE, HINGE_SENSOR_SIZE, RobotModel
-from decloco.controllers.networks import Controller, Observation
-from decloco.simulation.engine import SimulationConfig
+from decloco.bodies.mjcf import RobotModel
+from decloco.controllers.networks import STATE_SIZE, Controller, Observation
+from decloco.simulation.engine import SimulationConfig, _observe
 from decloco.simulation.perturbation import target_perturbations
 
 FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -76,14 +76,13 @@ class LiveEpisode:
         return 0.0 if self.diverged else float(self.data.qpos[0] - self.start[0])
 
     def observation(self) -> Observation:
-        hinges = self.robot.num_hinges
-        sensors = self.data.sensordata
-        raw = sensors[CORE_SENSOR_SIZE:CORE_SENSOR_SIZE + HINGE_SENSOR_SIZE * hinges].reshape(hinges, HINGE_SENSOR_SIZE)
-        # per hinge: position, quaternion [w, x, y, z]; the controller's order is [x, y, z, w]
-        own = np.concatenate([raw[:, 0:3] - self.start, raw[:, 4:7], raw[:, 3:4]], axis=1)
-        w, x, y, z = self.data.qpos[3:7]
-        core = np.concatenate([sensors[0:3] - self.start, [x, y, z, w]])
-        return Observation(own[None], core[None], self.data.qvel[None, :6].copy())
+        """What the controller sees now, decoded by the engine's own ``_observe``."""
+        state = np.empty((1, self._rest.size))
+        mujoco.mj_getState(self.model, self.data, state[0], FULLPHYSICS)
+        out = Observation(np.empty((1, self.robot.num_hinges, STATE_SIZE)), np.empty((1, STATE_SIZE)),
+                          self.data.qvel[None, :6].copy())
+        _observe(self.data.sensordata[None], state, self.start[None], out)
+        return out
 
     def step(self) -> bool:
         """One control period: the controller's targets, then its physics steps. False once done."""
