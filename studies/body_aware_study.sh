@@ -20,7 +20,13 @@
 #   otherwise undecided), the rule of the generalisation study.
 #
 # Two lanes of single-thread runs on 2 cores; a stopped run resumes exactly:
-#     studies/body_aware_study.sh A & studies/body_aware_study.sh B
+#     studies/body_aware_study.sh A & studies/body_aware_study.sh B      (stage 1)
+#     studies/body_aware_study.sh C & studies/body_aware_study.sh D      (stage 2)
+#
+# Stage 1's ranking (share >= 0.15 m, then held-out median dx; measures/*.json): wave on the
+# generated pool 34 % (+0.057 m), wave on the four 34 % (+0.045 m), cpg on the four 31 %,
+# global on the four 26 %, global on the pool 6 %, cpg on the pool 3 %. Stage 2 is therefore
+# wave on both pools, seeds 1 and 2.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DECLOCO=${DECLOCO:-.venv/bin/decloco}
@@ -39,5 +45,7 @@ case ${1:-} in
 A) run four-wave-s0 opt-snes wave 0; run four-global-s0 opt-snes global 0; run four-cpg-s0 opt-snes cpg 0 ;;
 B) run generated-wave-s0 pool-generated wave 0; run generated-global-s0 pool-generated global 0
    run generated-cpg-s0 pool-generated cpg 0 ;;
-*) echo "usage: $0 A|B" >&2; exit 2 ;;
+C) run four-wave-s1 opt-snes wave 1; run four-wave-s2 opt-snes wave 2 ;;
+D) run generated-wave-s1 pool-generated wave 1; run generated-wave-s2 pool-generated wave 2 ;;
+*) echo "usage: $0 A|B|C|D" >&2; exit 2 ;;
 esac
