@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -55,6 +56,12 @@ name = "specialist-gecko"
 role = "specialist"
 runs = ["gecko-s0"]
 note = "one body"
+
+[[group]]
+name = "fast"
+role = "physics"
+against = "decloco"
+runs = ["fast-s1", "fast-s0"]
 """
 
 
@@ -69,6 +76,8 @@ def study_dir(tmp_path_factory) -> Path:
             "cpg-s0": ["--controller", "cpg"]}
     (root / "pool.toml").write_text('[run]\nbodies = ["generated:20:1"]\nbodies_per_generation = 2\n')
     runs["pool-s0"] = ["--config", str(root / "pool.toml")]
+    (root / "fast.toml").write_text('[simulation]\nintegrator = "implicitfast"\n[judge]\nintegrator = "rk4"\n')
+    runs.update({f"fast-s{seed}": ["--config", str(root / "fast.toml"), "--seed", str(seed)] for seed in (0, 1)})
     for name, extra in runs.items():
         main(["train", "--preset", "smoke", "--threads", "2", "--out", str(root / name), *extra])
     (root / "study.toml").write_text(MANIFEST)
@@ -100,6 +109,10 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
     inputs = text.split("## Which inputs let a shared controller carry to new bodies", 1)[1].split("\n## ", 1)[0]
     assert "| cpg | cpg | Revolve2's CPG network, weights from grid positions | 1 |" in inputs
     assert "- cpg − decloco: " in inputs and "- cpg − scn0: " in inputs and "- cpg − pool" not in inputs  # same pool only
+    physics = text.split("## Physics for search, physics for judgement", 1)[1].split("\n## ", 1)[0]
+    (row,) = [line for line in physics.splitlines() if line.startswith("| fast |")]
+    assert row.startswith("| fast | implicitfast, 1 ms | decloco | rk4, 1 ms | rk4, 1 ms | 1, 0 |")
+    assert row.endswith(("| **at least as good** |", "| **not as good** |"))
     assert sum(line.startswith("| spider | ") for line in text.splitlines()) == 1 and "| babyb | test |" in text
     figures = sorted(p.name for p in (tmp_path / "docs" / "results").iterdir())
     assert {"fig8_ablation.png", "displacement_decloco.png", "transfer_held_out.png"} <= set(figures)
@@ -154,15 +167,20 @@ def test_a_large_pool_is_re_run_on_the_bodies_its_run_measured_and_counted_per_d
 
 def test_the_generalist_is_the_group_that_transfers_best_and_ships_with_its_pool(run_cli, study_dir, tmp_path):
     from decloco.reporting.episode_cache import EpisodeCache
-    from decloco.reporting.results import held_out_median
+    from decloco.reporting.results import Group, held_out_median
     from decloco.reporting.study import load_study
 
     study = load_study(study_dir / "study.toml", threads=2, cache=EpisodeCache(study_dir / "cache"))
-    assert [group.name for group in study.transfer_groups] == ["decloco", "scn0", "pool", "cpg"]
+    assert [group.name for group in study.transfer_groups] == ["decloco", "scn0", "pool", "cpg", "fast"]
     assert all(len(result.transfer.bodies) == 3 and result.transfer.repeats == 4
                for group in study.transfer_groups for result in group.runs)
-    medians = {group.name: held_out_median(group) for group in study.transfer_groups}
+    medians = {group.name: held_out_median(group) for group in study.transfer_groups if group.role != "physics"}
     assert len(set(medians.values())) == 4 and study.generalist.name == max(medians, key=medians.get)
+    # A physics group is never the generalist: a copy of the best group's runs placed first would
+    # win the tie if it were a candidate.
+    best = study.generalist
+    copy = Group("copy", "physics", "copy", "", runs=best.runs, against="decloco")
+    assert dataclasses.replace(study, groups=[copy, *study.groups]).generalist is best
     models = tmp_path / "models"
     assert run_cli("report", str(study_dir / "study.toml"), "--out", str(tmp_path / "r.md"), "--models", str(models))[0] == 0
     controller, params, metadata = read_params(models / "generalist.json")
@@ -173,6 +191,39 @@ def test_the_generalist_is_the_group_that_transfers_best_and_ships_with_its_pool
     assert metadata["study"]["transfer"]["body_set"] == "generated:3:9" and metadata["study"]["transfer"]["bodies"] == 3
     assert metadata["study"]["transfer"]["median_displacement_x"] == \
         selected.transfer.transfer()["other"]["median_displacement_x"]
+
+
+def test_a_physics_group_is_compared_seed_by_seed_with_its_shipped_group_by_the_stated_rule(study_dir):
+    from decloco.reporting.claims import (
+        PHYSICS_HELD_OUT_MARGIN_M, PHYSICS_SIX_MARGIN_M, SIX, physics_comparisons,
+    )
+    from decloco.reporting.episode_cache import EpisodeCache
+    from decloco.reporting.study import load_study
+
+    study = load_study(study_dir / "study.toml", threads=2, cache=EpisodeCache(study_dir / "cache"))
+    (comparison,) = physics_comparisons(study)
+    fast = {result.seed: result for result in study.group("fast").runs}
+    shipped = {result.seed: result for result in study.group("decloco").runs}
+    assert comparison.seeds == (1, 0) and comparison.trained == "implicitfast, 1 ms" and comparison.judge == "rk4, 1 ms"
+    assert {result.run.best.simulation.physics for result in fast.values()} == {"rk4, 1 ms"}  # judged on RK4
+
+    def six(result):
+        return np.mean([float(np.median(result.report.bodies[body].terms["displacement_x"][0])) for body in SIX])
+
+    differences = [six(fast[seed]) - six(shipped[seed]) for seed in (1, 0)]  # paired by seed
+    assert comparison.six_difference.value == pytest.approx(np.mean(differences), abs=1e-12)
+    assert comparison.six[1] == pytest.approx(np.mean([six(shipped[0]), six(shipped[1])]), abs=1e-12)
+    held = [fast[seed].held_out_median - shipped[seed].held_out_median for seed in (1, 0)]
+    assert comparison.held_out_difference.value == pytest.approx(np.mean(held), abs=1e-12)
+    assert comparison.held_out_difference.defined  # two pairs: an interval
+    assert comparison.met == (np.mean(differences) >= -PHYSICS_SIX_MARGIN_M
+                              and np.mean(held) >= -PHYSICS_HELD_OUT_MARGIN_M)
+    # The rule's margins decide: a baseline far ahead turns the verdict.
+    ahead = dataclasses.replace(comparison, six_difference=dataclasses.replace(
+        comparison.six_difference, value=-PHYSICS_SIX_MARGIN_M - 1e-9))
+    assert not ahead.met
+    assert comparison.physics_steps == (np.mean([r.physics_steps for r in fast.values()]),
+                                        np.mean([r.physics_steps for r in shipped.values()]))
 
 
 def test_a_cached_body_is_read_back_exactly_and_a_changed_setting_misses(tmp_path):
@@ -305,6 +356,25 @@ def test_report_numbers_are_the_runs_re_run(run_cli, study_dir, tmp_path):
      "g trained on 'gecko', so it is not held out"),
     ('[[group]]\nname = "decloco"\nrole = "generalist"\nruns = ["decloco-s0"]\n',
      "generalist groups are compared on held-out bodies: add transfer"),
+    ('transfer = "generated:3:9"\n[[group]]\nname = "decloco"\nrole = "shipped"\nruns = ["decloco-s0"]\n'
+     '[[group]]\nname = "f"\nrole = "physics"\nruns = ["fast-s0"]\n', "a physics group needs against = \"GROUP\""),
+    ('transfer = "generated:3:9"\n[[group]]\nname = "decloco"\nrole = "shipped"\nagainst = "decloco"\n'
+     'runs = ["decloco-s0"]\n', "against is for physics groups only"),
+    ('transfer = "generated:3:9"\n[[group]]\nname = "decloco"\nrole = "baseline"\nruns = ["decloco-s0"]\n'
+     '[[group]]\nname = "f"\nrole = "physics"\nagainst = "decloco"\nruns = ["fast-s0"]\n',
+     "against 'decloco' is not the name of a shipped group"),
+    ('transfer = "generated:3:9"\n[[group]]\nname = "decloco"\nrole = "shipped"\nruns = ["decloco-s0"]\n'
+     '[[group]]\nname = "f"\nrole = "physics"\nagainst = "decloco"\nruns = ["decloco-s1"]\n',
+     "decloco-s1 trained on the same physics as decloco (rk4, 1 ms)"),
+    ('transfer = "generated:3:9"\n[[group]]\nname = "decloco"\nrole = "shipped"\nruns = ["scn0-s0"]\n'
+     '[[group]]\nname = "f"\nrole = "physics"\nagainst = "decloco"\nruns = ["fast-s0"]\n',
+     "trains decloco on spider, gecko, but decloco trains scn0"),
+    ('transfer = "generated:3:9"\n[[group]]\nname = "decloco"\nrole = "shipped"\nruns = ["decloco-s1"]\n'
+     '[[group]]\nname = "f"\nrole = "physics"\nagainst = "decloco"\nruns = ["fast-s0"]\n',
+     "decloco has no run of seed 0 to pair fast-s0 with"),
+    ('[[group]]\nname = "decloco"\nrole = "shipped"\nruns = ["decloco-s0"]\n'
+     '[[group]]\nname = "f"\nrole = "physics"\nagainst = "decloco"\nruns = ["fast-s0"]\n',
+     "physics groups are compared on held-out bodies: add transfer"),
     ('transfer = "generated:3:9"\ntransfer_repeats = 0\n[[group]]\nname = "decloco"\nruns = ["decloco-s0"]\n',
      "transfer_repeats must be a whole number from 1 to"),
 ])

@@ -340,7 +340,8 @@ def input_comparisons(study: Study) -> list[InputComparison]:
         name = group.runs[0].run.controller_name
         for other in study.transfer_groups:
             kind = CONTROLLERS.get(other.runs[0].run.controller_name)
-            if kind is None or kind.adds or other.runs[0].run.best.training_bodies != pool:
+            if (kind is None or kind.adds or other.role not in ("shipped", "generalist")
+                    or other.runs[0].run.best.training_bodies != pool):
                 continue
             difference = bootstrap_difference(_seed_held_out(group), _seed_held_out(other))
             verdict = decide([difference], 0.0)
@@ -369,3 +370,66 @@ def generalist_check(study: Study) -> GeneralistCheck | None:
                        if "gecko" in other.runs[0].training and "gecko" in other.runs[0].report.bodies), None)
     return GeneralistCheck(group.name, result.run.name, test, numbers["held_out"], share, numbers["training"],
                            ratio, met, specialist.mean_displacement("gecko") if specialist else None)
+
+
+PHYSICS_SIX_MARGIN_M = 0.05  # a physics group is "at least as good" when its seed mean of the six
+PHYSICS_HELD_OUT_MARGIN_M = 0.02  # bodies' mean median dx, and of the held-out median, are no more
+# than these below its shipped group's, over the same seeds (docs/fitness-study.md §10's rule)
+
+
+@dataclass(frozen=True)
+class PhysicsComparison:
+    """A physics group (trained on other physics, judged on its shipped group's) against the shipped
+    group's runs of the same seeds: seed means, paired differences and the rule's verdict."""
+
+    group: str
+    baseline: str
+    seeds: tuple[int, ...]
+    trained: str  # the group's training physics, in words
+    baseline_trained: str
+    judge: str
+    six: tuple[float, float]  # seed means (group, baseline) of the mean over the six bodies of median dx
+    held_out: tuple[float, float]  # seed means of the held-out median dx
+    six_difference: Interval  # group − baseline, paired by seed, with its bootstrap interval
+    held_out_difference: Interval
+    wall_seconds: tuple[float, float]  # seed means of the training's wall time
+    physics_steps: tuple[float, float]  # seed means
+
+    @property
+    def met(self) -> bool:
+        return (self.six_difference.value >= -PHYSICS_SIX_MARGIN_M
+                and self.held_out_difference.value >= -PHYSICS_HELD_OUT_MARGIN_M)
+
+
+def _six_mean(result) -> float:
+    return float(np.mean([result.displacement(body) for body in SIX]))
+
+
+def physics_comparisons(study: Study) -> list[PhysicsComparison]:
+    """Each physics group against the runs of its ``against`` group with the same seeds."""
+    comparisons = []
+    for group in study.role("physics"):
+        if group.against is None or group not in study.transfer_groups:
+            continue
+        baseline = study.group(group.against)
+        by_seed = {result.seed: result for result in baseline.runs}
+        pairs = [(result, by_seed[result.seed]) for result in group.runs if result.seed in by_seed]
+        if not pairs:
+            continue
+
+        def both(measure) -> tuple[list[float], list[float]]:
+            return [measure(mine) for mine, _ in pairs], [measure(theirs) for _, theirs in pairs]
+
+        six, held_out = both(_six_mean), both(lambda result: result.held_out_median)
+        wall = both(lambda result: float(np.nansum(result.run.generations.get("wall_seconds", np.zeros(1)))))
+        steps = both(lambda result: float(result.physics_steps))
+        first, theirs = pairs[0][0].run.best, pairs[0][1].run.best
+        comparisons.append(PhysicsComparison(
+            group.name, baseline.name, tuple(mine.seed for mine, _ in pairs),
+            (first.training_simulation or first.simulation).physics,
+            (theirs.training_simulation or theirs.simulation).physics, first.simulation.physics,
+            (float(np.mean(six[0])), float(np.mean(six[1]))),
+            (float(np.mean(held_out[0])), float(np.mean(held_out[1]))),
+            bootstrap_mean(np.subtract(*six)), bootstrap_mean(np.subtract(*held_out)),
+            (float(np.mean(wall[0])), float(np.mean(wall[1]))), (float(np.mean(steps[0])), float(np.mean(steps[1])))))
+    return comparisons

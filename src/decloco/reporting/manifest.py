@@ -22,6 +22,12 @@
     runs = ["walk-decloco-s0", "walk-decloco-s1"]
     note = "optional: one sentence for the fitness-study table"
 
+    [[group]]
+    name = "decloco-implicitfast"   # physics: the same controller and pool trained on other physics
+    role = "physics"                # and judged on the shipped group's, measured on the held-out
+    against = "decloco"             # bodies and compared seed by seed with the group it names
+    runs = ["implicitfast-s0", "implicitfast-s1"]
+
 Reading checks every key and every run directory before anything is simulated.
 """
 
@@ -39,11 +45,11 @@ from decloco.reporting.runs import Run, load_run
 from decloco.simulation.perturbation import DEFAULT_SIGMA
 from decloco.userfiles import read_user_text
 
-ROLES = ("shipped", "generalist", "baseline", "specialist", "calibration", "previous")
+ROLES = ("shipped", "generalist", "physics", "baseline", "specialist", "calibration", "previous")
 TOP_KEYS = ("title", "machine", "goal", "paper", "repeats", "perturb", "transfer", "transfer_repeats", "group")
-TRANSFER_ROLES = ("shipped", "generalist")  # groups whose every run is measured on the held-out bodies
+TRANSFER_ROLES = ("shipped", "generalist", "physics")  # groups whose every run is measured on the held-out bodies
 DEFAULT_REPEATS = 16
-GROUP_KEYS = ("name", "role", "label", "runs", "note")
+GROUP_KEYS = ("name", "role", "label", "runs", "note", "against")
 PLAIN_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]*")
 
 
@@ -56,6 +62,7 @@ class GroupEntry:
     label: str
     note: str
     runs: tuple[Run, ...]
+    against: str | None = None  # physics groups: the shipped group they are compared with, seed by seed
 
 
 @dataclass(frozen=True)
@@ -92,6 +99,8 @@ def read_manifest(path: str | Path) -> Manifest:
     for index, entry in enumerate(entries, start=1):
         groups.append(_group(entry, f"{path}: group {index}", path.parent, {group.name for group in groups}))
     names = [group.name for group in groups]
+    for group in groups:
+        _check_against(group, groups, f"{path}: group {names.index(group.name) + 1} ({group.name})")
     goal = document.get("goal", "decloco")
     if "goal" not in document and goal not in names:
         raise UserError(f"{path}: no goal = \"GROUP\": name the shipped group the goal is checked on")
@@ -115,8 +124,9 @@ def read_manifest(path: str | Path) -> Manifest:
     if perturb == 0 and transfer_repeats > 1:
         raise UserError(f"{path}: transfer_repeats = {transfer_repeats} needs perturb > 0: unperturbed episodes "
                         "repeat exactly")
-    if "transfer" not in document and any(group.role == "generalist" for group in groups):
-        raise UserError(f"{path}: generalist groups are compared on held-out bodies: add transfer = \"BODY SET\"")
+    if "transfer" not in document and any(group.role in ("generalist", "physics") for group in groups):
+        role = next(group.role for group in groups if group.role in ("generalist", "physics"))
+        raise UserError(f"{path}: {role} groups are compared on held-out bodies: add transfer = \"BODY SET\"")
     return Manifest(str(document.get("title", "Reproduction study")), str(document.get("machine", "not recorded")),
                     goal, paper, tuple(groups), repeats=repeats, perturb=float(perturb) or None,
                     transfer=_held_out(document.get("transfer"), groups, path),
@@ -168,4 +178,41 @@ def _group(entry, where: str, folder: Path, taken: set[str]) -> GroupEntry:
     controllers = {run.controller_name for run in loaded}
     if len(controllers) > 1:
         raise UserError(f"{where} ({name}): its runs train different controllers ({', '.join(sorted(controllers))})")
-    return GroupEntry(name, role, str(entry.get("label", name)), str(entry.get("note", "")), loaded)
+    against = entry.get("against")
+    if (against is None) != (role != "physics"):
+        raise UserError(f"{where} ({name}): " + ("a physics group needs against = \"GROUP\", the shipped group "
+                                                 "it is compared with" if against is None else
+                                                 "against is for physics groups only"))
+    if against is not None and not isinstance(against, str):
+        raise UserError(f"{where} ({name}): against must name a group, got {against!r}")
+    return GroupEntry(name, role, str(entry.get("label", name)), str(entry.get("note", "")), loaded, against)
+
+
+def _seed(run: Run) -> int:
+    return int(run.best.metadata.get("config", {}).get("run", {}).get("seed", -1))
+
+
+def _check_against(group: GroupEntry, groups: list[GroupEntry], where: str) -> None:
+    """A physics group names a shipped group of the same controller and pool, judged on the same
+    physics and trained on other physics, with a run of every seed it has (the pairs)."""
+    if group.against is None:
+        return
+    other = next((entry for entry in groups if entry.name == group.against), None)
+    if other is None or other.role != "shipped":
+        raise UserError(f"{where}: against {group.against!r} is not the name of a shipped group")
+    mine, theirs = group.runs[0], other.runs[0]
+    if mine.controller_name != theirs.controller_name or mine.pool != theirs.pool:
+        raise UserError(f"{where}: trains {mine.controller_name} on {', '.join(mine.pool)}, but {other.name} "
+                        f"trains {theirs.controller_name} on {', '.join(theirs.pool)}")
+    for run in group.runs:
+        trained = (run.best.training_simulation or run.best.simulation).physics
+        if run.best.simulation.physics != theirs.best.simulation.physics:
+            raise UserError(f"{where}: {run.name} is judged on {run.best.simulation.physics}, {other.name} on "
+                            f"{theirs.best.simulation.physics}: compare them on the same physics")
+        if trained == (theirs.best.training_simulation or theirs.best.simulation).physics:
+            raise UserError(f"{where}: {run.name} trained on the same physics as {other.name} "
+                            f"({trained}): a physics group trains on other physics")
+    seeds = {_seed(run) for run in other.runs}
+    missing = next((run for run in group.runs if _seed(run) not in seeds), None)
+    if missing is not None:
+        raise UserError(f"{where}: {other.name} has no run of seed {_seed(missing)} to pair {missing.name} with")

@@ -16,8 +16,8 @@ from decloco.reporting.evaluation import TRANSFER_THRESHOLDS_M
 from decloco.reporting.statistics import RATIO_MIN_TRAINING_M
 from decloco.controllers import CONTROLLERS
 from decloco.reporting.claims import (
-    GENERALIST, body_aware_groups, input_comparisons, GENERALIST_RATIO, GENERALIST_SHARE, GENERALIST_SHARE_M, GOAL_DISTANCE_M, GOAL_RATIO, SIX, STRETCH_OF_SPECIALIST,
-    generalist_check, goal_check, number, paper_claims, percent, pool_comparisons, seed_means, specialist_gaps,
+    GENERALIST, PHYSICS_HELD_OUT_MARGIN_M, PHYSICS_SIX_MARGIN_M, body_aware_groups, input_comparisons, GENERALIST_RATIO, GENERALIST_SHARE, GENERALIST_SHARE_M, GOAL_DISTANCE_M, GOAL_RATIO, SIX, STRETCH_OF_SPECIALIST,
+    generalist_check, goal_check, number, paper_claims, percent, physics_comparisons, pool_comparisons, seed_means, specialist_gaps,
     train_test, transfer_rows,
 )
 
@@ -40,6 +40,7 @@ def document(study: Study, figure_paths: list[Path], manifest_name: str) -> list
     lines += _train_test_section(study)
     lines += _transfer_section(study)
     lines += _inputs_section(study)
+    lines += _physics_section(study)
     lines += _specialist_section(study)
     lines += _ablation_section(study)
     lines += _fitness_study_section(study)
@@ -206,6 +207,34 @@ def _inputs_section(study: Study) -> list[str]:
     comparisons = input_comparisons(study)
     lines += [f"- {c.group} − {c.baseline}: {c.difference.text('+.3f', ' m')}: **{c.verdict}**." for c in comparisons]
     return lines + [""] if comparisons else lines
+
+
+def _physics_section(study: Study) -> list[str]:
+    """Groups trained on cheaper physics against the shipped group's runs of the same seeds, both
+    judged on the shipped group's physics, by the rule of docs/fitness-study.md §10."""
+    comparisons = physics_comparisons(study)
+    if not comparisons:
+        return []
+    lines = ["## Physics for search, physics for judgement", "",
+             "A group trained on other physics and judged (centre checks, selection and every number here) on "
+             "its shipped group's, against that group's runs of the same seeds. Six: the mean over the six "
+             "bodies of each body's median dx; held-out: the transfer table's held-out median (m); seed means, "
+             "and the difference paired by seed with its 95 % bootstrap interval. The rule: at least as good "
+             f"when the six's difference is at least −{PHYSICS_SIX_MARGIN_M:g} m and the held-out one at least "
+             f"−{PHYSICS_HELD_OUT_MARGIN_M:g} m.", "",
+             _row("group", "trained on", "against", "trained on", "judged on", "seeds", "six", "against's six",
+                  "difference", "held-out", "against's held-out", "difference", "wall time", "against's",
+                  "physics steps", "against's", "verdict"),
+             "|---|---|---|---|---|---|" + "---:|" * 10 + "---|"]
+    for c in comparisons:
+        lines.append(_row(c.group, c.trained, c.baseline, c.baseline_trained, c.judge,
+                          ", ".join(str(seed) for seed in c.seeds), f"{c.six[0]:+.3f}", f"{c.six[1]:+.3f}",
+                          _cell(c.six_difference, "+.3f"), f"{c.held_out[0]:+.3f}", f"{c.held_out[1]:+.3f}",
+                          _cell(c.held_out_difference, "+.3f"), _hours(c.wall_seconds[0]),
+                          _hours(c.wall_seconds[1]), f"{c.physics_steps[0]:,.0f}", f"{c.physics_steps[1]:,.0f}",
+                          "**at least as good**" if c.met else "**not as good**"))
+    return lines + ["", "Wall times are each training's own (generations.csv), on the machine named above; runs "
+                    "that shared cores with other runs, or ran on other machines, are not a side-by-side timing.", ""]
 
 
 def _generalist_lines(check) -> list[str]:

@@ -102,6 +102,7 @@ class Group:
     label: str
     note: str
     runs: list[RunResult] = field(default_factory=list)
+    against: str | None = None  # physics groups: the shipped group compared with them seed by seed
 
     @property
     def selected(self) -> RunResult:
@@ -144,8 +145,9 @@ class Study:
     @property
     def generalist(self) -> Group | None:
         """The group that transfers best: the highest mean over its seeds of the held-out median dx
-        (the first in manifest order on a tie); None without a transfer section."""
-        groups = self.transfer_groups
+        among the shipped and generalist groups (the first in manifest order on a tie); None without
+        a transfer section."""
+        groups = [group for group in self.transfer_groups if group.role in ("shipped", "generalist")]
         return max(groups, key=held_out_median) if groups else None
 
 

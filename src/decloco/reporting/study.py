@@ -10,7 +10,9 @@ written to ``models/NAME.json`` with ``models/NAME.generations.csv``; ``generali
 on other body pools and are compared with the shipped ones on the held-out bodies; of both, the
 group that transfers best (highest seed-mean held-out median dx) ships its best seed as
 ``models/generalist.json`` too; ``baseline`` groups are reported beside them; ``specialist``
-groups train on a single body and are compared with the generalists on that body; ``previous``
+groups train on a single body and are compared with the generalists on that body; ``physics``
+groups train a shipped group's controller and pool on other physics, judged on its physics, and
+are compared with it seed by seed; ``previous``
 groups are the models an earlier study shipped, set beside their perturbed medians in "How much
 was luck"; every group appears in the fitness study. Episodes already simulated are read from
 an ``EpisodeCache``, so adding a group re-runs only that group.
@@ -51,7 +53,7 @@ def load_study(manifest: str | Path, *, threads: int | None = None, cache: Episo
 
     groups = []
     for entry in entries.groups:
-        group = Group(entry.name, entry.role, entry.label, entry.note)
+        group = Group(entry.name, entry.role, entry.label, entry.note, against=entry.against)
         for run in entry.runs:
             own = [body for body in run.pool_bodies if body.name in measured[id(run)] and body.name not in bodies]
             # Groups outside the all-body tables (generalists of other pools, specialists,
