@@ -62,6 +62,7 @@ name = "fast"
 role = "physics"
 against = "decloco"
 runs = ["fast-s1", "fast-s0"]
+machine = "a laptop"
 """
 
 
@@ -113,6 +114,9 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
     (row,) = [line for line in physics.splitlines() if line.startswith("| fast |")]
     assert row.startswith("| fast | implicitfast, 1 ms | decloco | rk4, 1 ms | rk4, 1 ms | 1, 0 |")
     assert row.endswith(("| **at least as good** |", "| **not as good** |"))
+    compute = text.split("## Compute", 1)[1].split("\n## ", 1)[0]  # each run's machine: its group's, or the study's
+    assert next(line for line in compute.splitlines() if line.startswith("| fast-s0 |")).endswith(" | a laptop |")
+    assert next(line for line in compute.splitlines() if line.startswith("| decloco-s0 |")).endswith(" | the study's |")
     assert sum(line.startswith("| spider | ") for line in text.splitlines()) == 1 and "| babyb | test |" in text
     figures = sorted(p.name for p in (tmp_path / "docs" / "results").iterdir())
     assert {"fig8_ablation.png", "displacement_decloco.png", "transfer_held_out.png"} <= set(figures)
@@ -375,6 +379,7 @@ def test_report_numbers_are_the_runs_re_run(run_cli, study_dir, tmp_path):
     ('[[group]]\nname = "decloco"\nrole = "shipped"\nruns = ["decloco-s0"]\n'
      '[[group]]\nname = "f"\nrole = "physics"\nagainst = "decloco"\nruns = ["fast-s0"]\n',
      "physics groups are compared on held-out bodies: add transfer"),
+    ('[[group]]\nname = "a"\nmachine = 3\nruns = ["decloco-s0"]\n', "machine must say in words what its runs"),
     ('transfer = "generated:3:9"\ntransfer_repeats = 0\n[[group]]\nname = "decloco"\nruns = ["decloco-s0"]\n',
      "transfer_repeats must be a whole number from 1 to"),
 ])

@@ -21,6 +21,7 @@
     label = "DecLoco, walking formulation"
     runs = ["walk-decloco-s0", "walk-decloco-s1"]
     note = "optional: one sentence for the fitness-study table"
+    machine = "optional: what these runs trained on, where not the study's machine"
 
     [[group]]
     name = "decloco-implicitfast"   # physics: the same controller and pool trained on other physics
@@ -49,7 +50,7 @@ ROLES = ("shipped", "generalist", "physics", "baseline", "specialist", "calibrat
 TOP_KEYS = ("title", "machine", "goal", "paper", "repeats", "perturb", "transfer", "transfer_repeats", "group")
 TRANSFER_ROLES = ("shipped", "generalist", "physics")  # groups whose every run is measured on the held-out bodies
 DEFAULT_REPEATS = 16
-GROUP_KEYS = ("name", "role", "label", "runs", "note", "against")
+GROUP_KEYS = ("name", "role", "label", "runs", "note", "against", "machine")
 PLAIN_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._-]*")
 
 
@@ -63,6 +64,7 @@ class GroupEntry:
     note: str
     runs: tuple[Run, ...]
     against: str | None = None  # physics groups: the shipped group they are compared with, seed by seed
+    machine: str | None = None  # what its runs trained on, where not the study's machine
 
 
 @dataclass(frozen=True)
@@ -185,7 +187,11 @@ def _group(entry, where: str, folder: Path, taken: set[str]) -> GroupEntry:
                                                  "against is for physics groups only"))
     if against is not None and not isinstance(against, str):
         raise UserError(f"{where} ({name}): against must name a group, got {against!r}")
-    return GroupEntry(name, role, str(entry.get("label", name)), str(entry.get("note", "")), loaded, against)
+    machine = entry.get("machine")
+    if machine is not None and (not isinstance(machine, str) or not machine.strip()):
+        raise UserError(f"{where} ({name}): machine must say in words what its runs trained on, got {machine!r}")
+    return GroupEntry(name, role, str(entry.get("label", name)), str(entry.get("note", "")), loaded, against,
+                      machine)
 
 
 def _seed(run: Run) -> int:

@@ -328,14 +328,20 @@ def _fitness_study_section(study: Study) -> list[str]:
     return lines
 
 
+STUDY_MACHINE = "the study's"  # the compute table's machine cell of a group that names none
+
+
 def _compute_section(study: Study) -> list[str]:
+    machines = any(group.machine for group in study.groups)
     lines = ["## Compute", "", f"Machine: {study.machine}. Training episodes = popsize × generations × bodies "
              "per generation × episodes per body; checks = the centre's perturbed measures logged in "
              "generations.csv and the final selection's candidates, each on the measured training bodies; "
              "wall time is the training's own (generations.csv), not counting this report. A run listed "
-             "in several groups counts once.", "",
-             "| run | physics | generations | training episodes | checks | physics steps | wall time |",
-             "|---|---|---:|---:|---:|---:|---:|"]
+             "in several groups counts once." + (" Machine: the study's, or the one its group names."
+                                                 if machines else ""), "",
+             "| run | physics | generations | training episodes | checks | physics steps | wall time |"
+             + (" machine |" if machines else ""),
+             "|---|---|---:|---:|---:|---:|---:|" + ("---|" if machines else "")]
     totals, seen = np.zeros(4), set()
     for group in study.groups:
         for result in group.runs:
@@ -347,8 +353,10 @@ def _compute_section(study: Study) -> list[str]:
             wall = float(np.nansum(result.run.generations.get("wall_seconds", np.zeros(1))))
             totals += (episodes, checks, steps, wall)
             lines.append(f"| {result.run.name} | {result.physics} | {len(result.run.generations['generation'])} | {episodes:,} | "
-                         f"{checks:,} | {steps:,} | {_hours(wall)} |")
-    lines += [f"| **total** | | | {int(totals[0]):,} | {int(totals[1]):,} | {int(totals[2]):,} | {_hours(totals[3])} |", ""]
+                         f"{checks:,} | {steps:,} | {_hours(wall)} |"
+                         + (f" {group.machine or STUDY_MACHINE} |" if machines else ""))
+    lines += [f"| **total** | | | {int(totals[0]):,} | {int(totals[1]):,} | {int(totals[2]):,} | {_hours(totals[3])} |"
+              + (" |" if machines else ""), ""]
     return lines
 
 

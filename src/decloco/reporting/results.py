@@ -103,6 +103,7 @@ class Group:
     note: str
     runs: list[RunResult] = field(default_factory=list)
     against: str | None = None  # physics groups: the shipped group compared with them seed by seed
+    machine: str | None = None  # what its runs trained on, where not the study's machine
 
     @property
     def selected(self) -> RunResult:

@@ -53,7 +53,7 @@ def load_study(manifest: str | Path, *, threads: int | None = None, cache: Episo
 
     groups = []
     for entry in entries.groups:
-        group = Group(entry.name, entry.role, entry.label, entry.note, against=entry.against)
+        group = Group(entry.name, entry.role, entry.label, entry.note, against=entry.against, machine=entry.machine)
         for run in entry.runs:
             own = [body for body in run.pool_bodies if body.name in measured[id(run)] and body.name not in bodies]
             # Groups outside the all-body tables (generalists of other pools, specialists,
