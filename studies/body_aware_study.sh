@@ -36,7 +36,7 @@ run() {  # NAME CONFIG CONTROLLER SEED
   if [[ -f $dir/checkpoint.pkl ]]; then
     "$DECLOCO" train --resume "$dir" --threads 1
   else
-    "$DECLOCO" train --preset quick --config "studies/configs/$2.toml" --controller "$3" --seed "$4" \
+    "$DECLOCO" train --preset study --config "studies/configs/$2.toml" --controller "$3" --seed "$4" \
       --threads 1 --out "$dir"
   fi
 }

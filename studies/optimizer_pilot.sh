@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The optimiser comparison at equal physics steps (issue: "the optimizer is part of the
-# question"): the quick preset (walking formulation, 2 micro-perturbed episodes per body,
+# question"): the study preset (walking formulation, 2 micro-perturbed episodes per body,
 # 32 x 20) with PGPE + ClipUp, PGPE 64 x 10, SNES and CMA-ES, DecLoco, seed 0. The centre is
 # measured on 16 perturbed episodes per training body 10 times in each run (every 2
 # generations; every generation for 64 x 10). Two lanes of single-thread runs on 2 cores:
@@ -15,7 +15,7 @@ run() {  # NAME CONFIG [SEED]
   if [[ -f $dir/checkpoint.pkl ]]; then
     "$DECLOCO" train --resume "$dir" --threads 1
   else
-    "$DECLOCO" train --preset quick --config "studies/configs/$2.toml" --seed "${3:-0}" --threads 1 --out "$dir"
+    "$DECLOCO" train --preset study --config "studies/configs/$2.toml" --seed "${3:-0}" --threads 1 --out "$dir"
   fi
 }
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The study re-done on the perturbed measure (docs/fitness-study.md §6 chose the optimiser):
-# the quick preset (walking formulation, 2 micro-perturbed episodes per body and generation)
+# the study preset (walking formulation, 2 micro-perturbed episodes per body and generation)
 # with SNES, 32 x 20: 30.7 M physics steps per four-body run, twice the old study's 15.4 M.
 # DecLoco's seeds 0 and 1 are the optimiser pilot's SNES runs (studies/optimizers/snes-32x20*,
 # the same configuration); this trains the rest in two lanes of single-thread runs:
@@ -15,7 +15,7 @@ run() {  # NAME CONTROLLER SEED [BODIES]
   if [[ -f $dir/checkpoint.pkl ]]; then
     "$DECLOCO" train --resume "$dir" --threads 1
   else
-    "$DECLOCO" train --preset quick --config studies/configs/opt-snes.toml --controller "$2" \
+    "$DECLOCO" train --preset study --config studies/configs/opt-snes.toml --controller "$2" \
       --seed "$3" --threads 1 --out "$dir" ${4:+--bodies "$4"}
   fi
 }

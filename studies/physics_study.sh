@@ -25,6 +25,6 @@ dir=studies/physics/implicitfast-decloco-s$seed
 if [[ -f $dir/checkpoint.pkl ]]; then
   "$DECLOCO" train --resume "$dir" --threads 1
 else
-  "$DECLOCO" train --preset quick --config studies/configs/opt-snes-implicitfast.toml --controller decloco \
+  "$DECLOCO" train --preset study --config studies/configs/opt-snes-implicitfast.toml --controller decloco \
     --seed "$seed" --generations 60 --threads 1 --out "$dir"
 fi

@@ -3,7 +3,7 @@
 #     studies/train.sh [--report-only]
 # Trains, one after another, every run of studies/study.toml that is missing (resuming any
 # that was interrupted: runs resume exactly), then runs `decloco report`, which writes
-# docs/results.md, docs/results/*.png and models/. Each run is `decloco train --preset quick`
+# docs/results.md, docs/results/*.png and models/. Each run is `decloco train --preset study`
 # with one config of studies/configs/, a controller, a seed, a number of generations and,
 # for specialists, one body. Sequentially on 2 free cores: about 5 hours; the runs as committed
 # were trained two at a time (studies/optimizer_pilot.sh, studies/perturbed_study.sh).
@@ -18,7 +18,7 @@ train() {  # DIR CONFIG CONTROLLER SEED GENERATIONS [BODIES]
     (( $(wc -l < "$dir/generations.csv") - 1 >= generations )) && return 0
     "$DECLOCO" train --resume "$dir" --generations "$generations"
   else
-    "$DECLOCO" train --preset quick --config "studies/configs/$config.toml" --controller "$controller" \
+    "$DECLOCO" train --preset study --config "studies/configs/$config.toml" --controller "$controller" \
       --seed "$seed" --generations "$generations" --out "$dir" ${bodies:+--bodies "$bodies"}
   fi
 }
@@ -30,7 +30,7 @@ if [[ ${1:-} != --report-only ]]; then
   train perturbed/decloco-s2 opt-snes decloco 2 20
   for seed in 0 1 2; do train perturbed/scn0-s$seed opt-snes scn0 $seed 20; done
   for seed in 0 1 2; do train perturbed/mlp4-s$seed opt-snes mlp4 $seed 20; done
-  # The quick preset's own optimiser, PGPE + ClipUp (the pilot), for the fitness-study table.
+  # The study preset's own optimiser, PGPE + ClipUp (the pilot), for the fitness-study table.
   train optimizers/pgpe-32x20 opt-pgpe decloco 0 20
   train optimizers/pgpe-32x20-s1 opt-pgpe decloco 1 20
   # Specialists: the same training on one test body.

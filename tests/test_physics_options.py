@@ -122,7 +122,7 @@ def test_a_run_trained_on_implicitfast_selects_on_rk4_and_resumes_exactly(tmp_pa
 def test_presets_judge_on_rk4_and_an_old_run_without_a_judge_keeps_its_own_physics():
     from decloco.evolution.config import config_from_dict
 
-    for preset in ("paper", "quick"):
+    for preset in ("paper", "quick", "study", "demo"):
         assert load_config(preset=preset).judge_simulation.integrator == "rk4"
     settings = load_config(preset="smoke").as_dict()
     settings["simulation"]["integrator"] = "implicitfast"

@@ -87,20 +87,30 @@ def test_paper_preset_is_the_papers_table():
 
 
 def test_quick_and_smoke_presets_are_small():
-    quick, smoke = load_config(preset="quick"), load_config(preset="smoke")
-    assert (quick.run.popsize, quick.run.generations) == (32, 20)
+    quick, smoke, study = load_config(preset="quick"), load_config(preset="smoke"), load_config(preset="study")
+    assert (study.run.popsize, study.run.generations, study.simulation.integrator) == (32, 20, "rk4")
+    assert (quick.run.popsize, quick.run.generations) == (32, 60)
     assert quick.fitness != load_config(preset="paper").fitness
     assert (smoke.run.popsize, smoke.run.generations, smoke.simulation.seconds) == (8, 2, 0.5)
     assert smoke.run.bodies == ("spider", "gecko") and smoke.run.checkpoint_every == 1
 
 
-def test_quick_preset_is_the_studys_walking_formulation_and_the_paper_config_restores_the_paper():
-    """quick = studies/configs/walk.toml (what make demo trains); quick + paper.toml = the paper preset's method."""
+def test_study_preset_is_the_studys_walking_formulation_and_the_paper_config_restores_the_paper():
+    """study = studies/configs/walk.toml (what the study's scripts train); study + paper.toml = the
+    paper preset's method; quick = study searched on implicitfast for three times the generations,
+    judged on RK4 (docs/fitness-study.md §10), and nothing else."""
     studies = Path(__file__).parent.parent / "studies" / "configs"
-    quick = load_config(preset="quick")
-    assert load_config(preset="quick", config_file=studies / "walk.toml") == quick
-    paper, restored = load_config(preset="paper"), load_config(preset="quick", config_file=studies / "paper.toml")
+    study = load_config(preset="study")
+    assert load_config(preset="study", config_file=studies / "walk.toml") == study
+    paper, restored = load_config(preset="paper"), load_config(preset="study", config_file=studies / "paper.toml")
     assert (restored.fitness, restored.optimizer) == (paper.fitness, paper.optimizer)
+    quick = load_config(preset="quick")
+    assert quick.simulation.integrator == "implicitfast" and quick.judge_simulation.integrator == "rk4"
+    assert quick.run.generations == 3 * study.run.generations
+    assert quick.run.generations // quick.run.center_every == study.run.generations // study.run.center_every
+    assert load_config(preset="study", overrides={
+        "run": {"generations": quick.run.generations, "center_every": quick.run.center_every},
+        "simulation": {"integrator": "implicitfast"}}) == quick
 
 
 def test_a_config_file_overrides_only_the_keys_it_names(tmp_path):

@@ -1,6 +1,6 @@
 """``decloco train``: learn one controller for the training bodies with PGPE + ClipUp.
 
-    decloco train [--preset paper|demo|quick|smoke] [--config FILE] [--controller decloco|scn0|mlp4]
+    decloco train [--preset paper|demo|quick|smoke|study] [--config FILE] [--controller decloco|scn0|mlp4]
                   [--bodies a,b,...] [--generations N] [--popsize N] [--seed S] [--threads N]
                   [--out RUN_DIR] [--resume RUN_DIR] [--ray-address ADDR] [--actors N]
                   [--log tensorboard|mlflow|wandb ...]   (experiment trackers, docs/trackers.md)
