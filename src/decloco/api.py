@@ -47,7 +47,7 @@ def train(out: str | Path, *, preset: str = "quick", config: str | Path | Config
           ray_address: str | None = None, **run) -> Run:
     """Train a new run into the run directory ``out`` (it must not exist or be empty); returns it.
 
-    preset: the settings to start from (a preset: paper, demo, quick, smoke); config: a TOML file (its values
+    preset: the settings to start from (a preset: paper, demo, quick, smoke, study); config: a TOML file (its values
     override the preset's) or a ``Config`` used as it is; ``**run``: [run] keys, as
     ``decloco train``'s flags set them (controller, bodies, generations, popsize, seed, threads,
     actors, ...); sections: any other section's keys, e.g. ``{"simulation": {"backend": "warp"}}``.

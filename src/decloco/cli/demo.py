@@ -27,7 +27,7 @@ from decloco.errors import UserError
 from decloco.evolution.config import PRESETS
 from decloco.reporting.runs import load_solution
 
-UNSEEN_BODY = "gecko"  # a test body: the demo, quick and paper presets never train on it
+UNSEEN_BODY = "gecko"  # a test body: the demo, quick, study and paper presets never train on it
 SIX = ("babya", "insect", "spider", "ant", "babyb", "gecko")  # the paper's training and test bodies
 WALKS_M = 0.25  # a body "walks" in the closing line when its median dx reaches this
 SHIPPED = Path(__file__).resolve().parents[3] / "models" / "decloco.json"  # in a clone of the repository

@@ -1,6 +1,6 @@
 """A training run's settings: four TOML sections, checked whole before anything runs.
 
-A preset (``src/decloco/presets/{paper,quick,smoke}.toml``) holds every setting; a user's own
+A preset (``src/decloco/presets/*.toml``: paper, demo, quick, smoke, study) holds every setting; a user's own
 TOML file (``--config``) overrides it key by key within each section it names; command-line
 flags override both. The result is checked once: an unknown section or key, a value of the
 wrong type, an unknown body or controller, a non-positive count, an odd population with
