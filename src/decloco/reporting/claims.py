@@ -421,7 +421,7 @@ def physics_comparisons(study: Study) -> list[PhysicsComparison]:
             return [measure(mine) for mine, _ in pairs], [measure(theirs) for _, theirs in pairs]
 
         six, held_out = both(_six_mean), both(lambda result: result.held_out_median)
-        wall = both(lambda result: float(np.nansum(result.run.generations.get("wall_seconds", np.zeros(1)))))
+        wall = both(lambda result: result.run.wall_seconds)
         steps = both(lambda result: float(result.physics_steps))
         first, theirs = pairs[0][0].run.best, pairs[0][1].run.best
         comparisons.append(PhysicsComparison(

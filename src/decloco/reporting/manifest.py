@@ -194,10 +194,6 @@ def _group(entry, where: str, folder: Path, taken: set[str]) -> GroupEntry:
                       machine)
 
 
-def _seed(run: Run) -> int:
-    return int(run.best.metadata.get("config", {}).get("run", {}).get("seed", -1))
-
-
 def _check_against(group: GroupEntry, groups: list[GroupEntry], where: str) -> None:
     """A physics group names a shipped group of the same controller and pool, judged on the same
     physics and trained on other physics, with a run of every seed it has (the pairs)."""
@@ -218,7 +214,7 @@ def _check_against(group: GroupEntry, groups: list[GroupEntry], where: str) -> N
         if trained == (theirs.best.training_simulation or theirs.best.simulation).physics:
             raise UserError(f"{where}: {run.name} trained on the same physics as {other.name} "
                             f"({trained}): a physics group trains on other physics")
-    seeds = {_seed(run) for run in other.runs}
-    missing = next((run for run in group.runs if _seed(run) not in seeds), None)
+    seeds = {run.seed for run in other.runs}
+    missing = next((run for run in group.runs if run.seed not in seeds), None)
     if missing is not None:
-        raise UserError(f"{where}: {other.name} has no run of seed {_seed(missing)} to pair {missing.name} with")
+        raise UserError(f"{where}: {other.name} has no run of seed {missing.seed} to pair {missing.name} with")

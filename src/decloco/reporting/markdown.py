@@ -350,7 +350,7 @@ def _compute_section(study: Study) -> list[str]:
             seen.add(result.run.path.resolve())
             episodes, checks = result.compute()
             steps = result.physics_steps
-            wall = float(np.nansum(result.run.generations.get("wall_seconds", np.zeros(1))))
+            wall = result.run.wall_seconds
             totals += (episodes, checks, steps, wall)
             lines.append(f"| {result.run.name} | {result.physics} | {len(result.run.generations['generation'])} | {episodes:,} | "
                          f"{checks:,} | {steps:,} | {_hours(wall)} |"

@@ -31,7 +31,7 @@ class RunResult:
 
     @property
     def seed(self) -> int:
-        return int(self.run.best.metadata.get("config", {}).get("run", {}).get("seed", -1))
+        return self.run.seed
 
     @property
     def training_fitness(self) -> float:

@@ -85,6 +85,16 @@ class Run:
         return self.path.resolve().name
 
     @property
+    def seed(self) -> int:
+        """The seed its config records (-1 if none)."""
+        return int(self.best.metadata.get("config", {}).get("run", {}).get("seed", -1))
+
+    @property
+    def wall_seconds(self) -> float:
+        """The training's own wall time, summed over generations.csv."""
+        return float(np.nansum(self.generations.get("wall_seconds", np.zeros(1))))
+
+    @property
     def controller_name(self) -> str:
         return self.best.controller.name
 
