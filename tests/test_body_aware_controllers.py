@@ -10,14 +10,13 @@ import math
 import subprocess
 import sys
 from pathlib import Path
-from typing import ClassVar
 
 import numpy as np
 import pytest
 
 from decloco.bodies import body_from_tree, build_model, hinge_layout, standard_body
 from decloco.bodies.geometry import HINGE_RANGE
-from decloco.controllers import (CONTROLLERS, SCN, ControllerKind, FlipWave, Observation, controller_names, make_controller,
+from decloco.controllers import (CONTROLLERS, SCN, ControllerKind, Observation, controller_names, make_controller,
                                  read_params, register, unregister)
 from decloco.controllers.networks import CPG_DT, POSITION_SCALE, cpg_connections
 from decloco.simulation import Engine, SimulationConfig
@@ -147,17 +146,6 @@ def test_cpg_is_open_loop_and_its_state_is_all_it_carries():
 # --- the travelling wave and global information ---------------------------------------------------
 
 
-def wave_by_hand(params, layout, seen, e, j, clock):
-    """The wave's target of hinge j in episode e, written out, its sinusoids read at ``clock``."""
-    p = params[e]
-    w, b, amp, omega, phase = p[:35], p[35], p[36:52], p[52:68], p[68:84]
-    k, m = p[84:132].reshape(16, 3), p[132:180].reshape(16, 3)
-    place = layout.position[j] / POSITION_SCALE
-    fourier = sum(amp[i] * (1 + m[i] @ place) * np.sin(omega[i] * clock + phase[i] + k[i] @ place) for i in range(16))
-    x = np.concatenate([seen.hinges[e, j]] + [seen.hinges[e, n] for n in layout.neighbours(4)[j]])
-    return np.clip(w @ x + b + fourier, -HINGE_RANGE, HINGE_RANGE)
-
-
 def test_wave_targets_equal_a_hand_computation():
     layout = hinge_layout(build_model(standard_body("gecko")))
     controller = make_controller("wave")
@@ -167,51 +155,18 @@ def test_wave_targets_equal_a_hand_computation():
     t = 7
     prepared, state = controller.prepare(params, layout, 10)
     got, _ = controller.targets(prepared, state, seen, t)
+    neighbours = layout.neighbours(4)
     for e in range(2):
+        p = params[e]
+        w, b, amp, omega, phase = p[:35], p[35], p[36:52], p[52:68], p[68:84]
+        k, m = p[84:132].reshape(16, 3), p[132:180].reshape(16, 3)
         for j in range(6):
-            assert got[e, j] == pytest.approx(wave_by_hand(params, layout, seen, e, j, t), abs=1e-12)
-
-
-@dataclasses.dataclass(frozen=True)
-class QuickFlip(FlipWave):
-    """The flip with a look every 3 control steps, so that a test sees it turn."""
-
-    window: ClassVar[int] = 3
-
-
-def test_flip_plays_the_wave_backwards_after_a_window_that_went_back():
-    """Episode 0 goes back 5 cm in its first window, episode 1 forward: from step 3 episode 0's
-    clock runs 3, 2, 1, 0, -1 (the wave's sinusoids at those times, by hand), episode 1's on;
-    at step 6 episode 0 has gone half a centimetre further back (within the margin) and keeps its direction,
-    and at step 9 2.5 cm back again, which turns it round once more."""
-    layout = hinge_layout(build_model(standard_body("gecko")))
-    controller = QuickFlip(name="flip", neighbours=4)
-    assert controller.num_params == make_controller("flip").num_params == 180
-    params = np.random.default_rng(8).uniform(-0.5, 0.5, (2, controller.num_params))
-    prepared, state = controller.prepare(params, layout, 12)
-    core_x = {0: [0.0, -0.05], 3: [-0.05, 0.04], 6: [-0.055, 0.1], 9: [-0.08, 0.2]}
-    clocks = {0: [0, 1, 2, 3, 2, 1, 0, -1, -2, -3, -2, -1], 1: list(range(12))}
-    for t in range(12):
-        seen = observation(2, 6, seed=t)
-        seen.core[:, 0] = core_x[3 * (t // 3)]
-        got, state = controller.targets(prepared, state, seen, t)
-        for e in range(2):
-            for j in range(6):
-                assert got[e, j] == pytest.approx(wave_by_hand(params, layout, seen, e, j, clocks[e][t]), abs=1e-12)
-    assert state["direction"].tolist() == [1, 1] and state["clock"].tolist() == [0, 12]
-
-
-def test_a_body_that_walks_forward_never_sees_the_flip():
-    """On babya, where wave-four's seed 0 walks forward, flip with the same parameters gives the
-    same episodes to the last bit: the clock never turns."""
-    _, params, _ = read_params(ROOT / "studies" / "body-aware" / "four-wave-s0" / "best.json")
-    robot = build_model(standard_body("babya"))
-    config = SimulationConfig(seconds=3.0)
-    with Engine([robot], config=config, threads=1) as engine:
-        (wave,) = engine.run(make_controller("wave"), params[None, :])
-        (flip,) = engine.run(make_controller("flip"), params[None, :])
-    assert wave.displacement_x[0] > 0.2
-    np.testing.assert_array_equal(flip.targets, wave.targets)
+            place = layout.position[j] / POSITION_SCALE
+            fourier = sum(amp[i] * (1 + m[i] @ place) * np.sin(omega[i] * t + phase[i] + k[i] @ place)
+                          for i in range(16))
+            x = np.concatenate([seen.hinges[e, j]] + [seen.hinges[e, n] for n in neighbours[j]])
+            expected = w @ x + b + fourier
+            assert got[e, j] == pytest.approx(np.clip(expected, -HINGE_RANGE, HINGE_RANGE), abs=1e-12)
 
 
 def test_with_zero_wave_and_gain_the_wave_is_decloco():

@@ -22,7 +22,7 @@ import torch  # noqa: E402
 import warp  # noqa: E402
 
 from decloco.bodies import build_model, hinge_layout, standard_body  # noqa: E402
-from decloco.controllers import SCN, FlipWave, Observation, controller_names, make_controller  # noqa: E402
+from decloco.controllers import SCN, Observation, controller_names, make_controller  # noqa: E402
 from decloco.errors import UserError  # noqa: E402
 from decloco.fitness import FITNESS_FLOOR, evaluate  # noqa: E402
 from decloco.simulation import Engine, SimulationConfig, WarpEngine  # noqa: E402
@@ -49,18 +49,11 @@ def random_params(controller, rows, seed=0, scale=0.5):
     return np.random.default_rng(seed).uniform(-scale, scale, (rows, controller.num_params))
 
 
-@dataclasses.dataclass(frozen=True)
-class QuickFlip(FlipWave):
-    """flip looking at the core every 2 control steps: random readings turn its clock often."""
-
-    window: ClassVar[int] = 2
-
-
-@pytest.mark.parametrize("name", [*controller_names(), "flip every 2 steps"])
+@pytest.mark.parametrize("name", controller_names())
 def test_every_kind_runs_on_the_device_and_gives_the_numpy_targets(name):
     """Each registered kind on the device (torch, float32) against its numpy targets over ten
     control steps on the same readings, its state carried by each side on its own."""
-    controller = QuickFlip(name="flip", neighbours=4) if name == "flip every 2 steps" else make_controller(name)
+    controller = make_controller(name)
     assert controller.on_device, f"{name} would run on the host"
     params = random_params(controller, 4, scale=1.0)
     layout = hinge_layout(build_model(standard_body("gecko")))
@@ -72,9 +65,6 @@ def test_every_kind_runs_on_the_device_and_gives_the_numpy_targets(name):
         expected, state = controller.targets(prepared, state, Observation(*parts), t)
         got = on_device.targets(Observation(*(torch.as_tensor(part, dtype=torch.float32) for part in parts)), t)
         np.testing.assert_allclose(got.numpy(), expected, atol=2e-5)
-    if isinstance(controller, QuickFlip):  # the clock turned round, the same way on both sides
-        assert (state["clock"] != 10).any()
-        np.testing.assert_array_equal(on_device.state["clock"].numpy(), state["clock"])
 
 
 @pytest.mark.parametrize("name", controller_names())

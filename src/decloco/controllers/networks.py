@@ -215,56 +215,6 @@ class WaveSCN(SCN):
         return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
 
 
-FLIP_WINDOW = 120  # control steps (about 2 s at the paper's 17 ms period) between two looks at the core
-FLIP_MARGIN = 0.02  # m: a window that ends this far behind where it started turns the clock round
-
-
-@dataclass(frozen=True)
-class FlipWave(WaveSCN):
-    """The travelling wave with a clock that runs backwards while the body goes backwards.
-
-    Parameters and targets are ``WaveSCN``'s, read at a clock c instead of the control step t:
-    c starts at 0 and moves by d = ±1 per control step (d = +1 first). Every ``FLIP_WINDOW``
-    control steps the controller compares the core's x now with its x at the last look; when
-    the core went back by more than ``FLIP_MARGIN``, d changes sign. An open-loop gait played
-    backwards walks the other way, so a gait that a new body turns into a backward walk gets a
-    second chance; the targets stay continuous across a flip (the clock does not jump). The
-    state is (clock, direction, the core's x at the last look), one each per episode."""
-
-    window: ClassVar[int] = FLIP_WINDOW
-    margin: ClassVar[float] = FLIP_MARGIN
-
-    def prepare(self, params, layout, num_controls):
-        """The wave's Fourier term at every clock value from -(T - 1) to T - 1: (E x 2T - 1 x H)."""
-        parts = self.split(params)
-        s, episodes, T = self.sinusoids, len(params), num_controls
-        place = layout.position / POSITION_SCALE
-        shift = parts["wave"].reshape(-1, s, 3) @ place.T  # (E, S, H)
-        amplitude = parts["amplitude"][:, :, None] * (1.0 + parts["gain"].reshape(-1, s, 3) @ place.T)
-        clock = np.arange(-(T - 1), T, dtype=np.float64)[None, :, None]
-        fourier = np.zeros((episodes, len(clock[0]), layout.num_hinges))
-        for i in range(s):
-            fourier += amplitude[:, i, None, :] * np.sin(parts["frequency"][:, i, None, None] * clock
-                                                         + parts["phase"][:, i, None, None] + shift[:, i, None, :])
-        prepared = {"inputs": input_indices(layout, self.neighbours), "w": parts["w"][:, :, None].copy(),
-                    "b": parts["b"], "fourier": fourier, "rows": np.arange(episodes), "zero": np.array(T - 1)}
-        state = {"clock": np.zeros(episodes, dtype=np.int64), "direction": np.ones(episodes, dtype=np.int64),
-                 "mark": np.zeros(episodes)}
-        return prepared, state
-
-    def targets(self, prepared, state, observation, t, xp=np):
-        clock, direction, mark = state["clock"], state["direction"], state["mark"]
-        if t > 0 and t % self.window == 0:
-            x = observation.core[:, 0] + 0.0  # a copy: the engine refills its observation in place
-            direction = xp.where(x - mark < -self.margin, -direction, direction)
-            mark = x
-        fourier = prepared["fourier"][prepared["rows"], clock + prepared["zero"]]  # (E x H)
-        x = gathered(observation.hinges, prepared["inputs"])
-        raw = (x @ prepared["w"])[..., 0] + prepared["b"] + fourier
-        return (xp.clip(raw, -HINGE_RANGE, HINGE_RANGE),
-                {"clock": clock + direction, "direction": direction, "mark": mark})
-
-
 GLOBAL_SIZE = 8  # the core's velocity in its heading frame (3), angular velocity (3), cos and sin of its heading
 
 
