@@ -27,6 +27,13 @@
 # generated pool 34 % (+0.057 m), wave on the four 34 % (+0.045 m), cpg on the four 31 %,
 # global on the four 26 %, global on the pool 6 %, cpg on the pool 3 %. Stage 2 is therefore
 # wave on both pools, seeds 1 and 2.
+#
+# Stage 3, steering (2026-12-18): on the dev set generated:20:5, wave-four's gaits turn the new
+# bodies by a median 70-100 degrees in 6 s, and a reversed clock did not help (fitness study §9).
+# `steer` adds a turn signal to the wave. Its pilot is one seed on the four (E), at the same
+# budget and seed as four-wave-s0. Rule, stated before it ran: steer gets seeds 1 and 2 when its
+# share of held-out bodies at median dx >= 0.15 m is at least four-wave-s0's 34 %; a seed-0 pilot
+# decides nothing against wave on its own.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DECLOCO=${DECLOCO:-.venv/bin/decloco}
@@ -47,5 +54,6 @@ B) run generated-wave-s0 pool-generated wave 0; run generated-global-s0 pool-gen
    run generated-cpg-s0 pool-generated cpg 0 ;;
 C) run four-wave-s1 opt-snes wave 1; run four-wave-s2 opt-snes wave 2 ;;
 D) run generated-wave-s1 pool-generated wave 1; run generated-wave-s2 pool-generated wave 2 ;;
-*) echo "usage: $0 A|B|C|D" >&2; exit 2 ;;
+E) run four-steer-s0 opt-snes steer 0 ;;
+*) echo "usage: $0 A|B|C|D|E" >&2; exit 2 ;;
 esac

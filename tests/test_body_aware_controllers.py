@@ -181,6 +181,40 @@ def test_with_zero_wave_and_gain_the_wave_is_decloco():
                                    decloco.targets(reference, {}, seen, t)[0], atol=1e-12)
 
 
+def test_steer_targets_equal_a_hand_computation_and_with_zero_steer_are_the_wave():
+    """A core turned by ψ: each sinusoid's amplitude gains s_i y_j sin ψ, y_j the hinge's lateral
+    rest position; with s = 0, or facing +x, the targets are the wave's."""
+    layout = hinge_layout(build_model(standard_body("gecko")))
+    steer, wave = make_controller("steer"), make_controller("wave")
+    assert steer.num_params == wave.num_params + 16 == 196
+    params = np.random.default_rng(9).uniform(-0.5, 0.5, (2, steer.num_params))
+    psi, t = np.array([0.6, -2.0]), 5
+    seen = observation(2, 6, seed=4)
+    seen.core[:, 3:] = np.stack([np.zeros(2), np.zeros(2), np.sin(psi / 2), np.cos(psi / 2)], 1)
+    prepared, state = steer.prepare(params, layout, 10)
+    got, after = steer.targets(prepared, state, seen, t)
+    assert after == {}
+    for e in range(2):
+        p = params[e]
+        w, b, amp, omega, phase = p[:35], p[35], p[36:52], p[52:68], p[68:84]
+        k, m, turn = p[84:132].reshape(16, 3), p[132:180].reshape(16, 3), p[180:196]
+        for j, row in enumerate(layout.neighbours(4)):
+            place = layout.position[j] / POSITION_SCALE
+            fourier = sum(amp[i] * (1 + m[i] @ place + turn[i] * place[1] * np.sin(psi[e]))
+                          * np.sin(omega[i] * t + phase[i] + k[i] @ place) for i in range(16))
+            x = np.concatenate([seen.hinges[e, j]] + [seen.hinges[e, n] for n in row])
+            assert got[e, j] == pytest.approx(np.clip(w @ x + b + fourier, -HINGE_RANGE, HINGE_RANGE), abs=1e-12)
+    reference, _ = wave.prepare(params[:, :180], layout, 10)
+    expected, _ = wave.targets(reference, {}, seen, t)
+    unsteered = params.copy()
+    unsteered[:, 180:] = 0.0
+    np.testing.assert_allclose(steer.targets(steer.prepare(unsteered, layout, 10)[0], {}, seen, t)[0], expected,
+                               atol=1e-12)
+    seen.core[:, 3:] = [0, 0, 0, 1.0]
+    np.testing.assert_allclose(steer.targets(prepared, {}, seen, t)[0], expected, atol=1e-12)
+    assert not np.allclose(got, expected)
+
+
 def test_global_inputs_are_poses_in_the_heading_frame_and_the_cores_motion():
     """A body turned by ψ about z sees its hinges where an unturned one does; the broadcast is
     its velocity in the heading frame, its angular velocity, cos ψ and sin ψ."""

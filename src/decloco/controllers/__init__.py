@@ -1,7 +1,7 @@
 """Controllers shared by every hinge: the protocol, the paper's kinds and ours, the registry, params files."""
 
 from decloco.controllers.networks import (CPG, MLP4, SCN, STATE_SIZE, Controller, GlobalSCN, Observation,
-                                          WaveSCN)
+                                          SteerSCN, WaveSCN)
 from decloco.controllers.params_file import read_params, write_params
 from decloco.controllers.registry import (CONTROLLERS, ControllerKind, controller_kind, controller_names,
                                           make_controller, register, unregister)
@@ -10,6 +10,6 @@ from decloco.controllers.sine import SineGait
 
 __all__ = [
     "CONTROLLERS", "CPG", "MLP4", "SCN", "STATE_SIZE", "Controller", "ControllerKind", "GlobalSCN", "Observation",
-    "SineGait", "WaveSCN", "controller_kind", "controller_names", "make_controller", "random_params", "read_params",
+    "SineGait", "SteerSCN", "WaveSCN", "controller_kind", "controller_names", "make_controller", "random_params", "read_params",
     "register", "unregister", "write_params",
 ]

@@ -196,18 +196,22 @@ class WaveSCN(SCN):
     def prepare(self, params, layout, num_controls):
         """The Fourier term now differs per hinge: (episodes x num_controls x hinges)."""
         parts = self.split(params)
-        s = self.sinusoids
         place = layout.position / POSITION_SCALE  # (H, 3)
-        shift = parts["wave"].reshape(-1, s, 3) @ place.T  # (E, S, H)
-        gain = 1.0 + parts["gain"].reshape(-1, s, 3) @ place.T
-        t = np.arange(num_controls, dtype=np.float64)[None, :, None]
-        amplitude = parts["amplitude"][:, :, None] * gain  # (E, S, H)
-        fourier = np.zeros((len(shift), num_controls, layout.num_hinges))
-        for i in range(s):  # one sinusoid at a time: (E x T x H), never (E x T x S x H)
-            fourier += amplitude[:, i, None, :] * np.sin(parts["frequency"][:, i, None, None] * t
-                                                         + parts["phase"][:, i, None, None] + shift[:, i, None, :])
+        gain = 1.0 + parts["gain"].reshape(-1, self.sinusoids, 3) @ place.T  # (E, S, H)
+        fourier = self.wave_term(parts, place, parts["amplitude"][:, :, None] * gain, num_controls)
         return {"inputs": input_indices(layout, self.neighbours), "w": parts["w"][:, :, None].copy(),
                 "b": parts["b"], "fourier": fourier}, {}
+
+    def wave_term(self, parts: dict[str, np.ndarray], place: np.ndarray, amplitude: np.ndarray,
+                  num_controls: int) -> np.ndarray:
+        """(E x num_controls x H) Σ_i amplitude_ij sin(ω_i t + φ_i + k_i·p_j) for amplitudes (E x S x H)."""
+        shift = parts["wave"].reshape(-1, self.sinusoids, 3) @ place.T  # (E, S, H)
+        t = np.arange(num_controls, dtype=np.float64)[None, :, None]
+        term = np.zeros((len(shift), num_controls, len(place)))
+        for i in range(self.sinusoids):  # one sinusoid at a time: (E x T x H), never (E x T x S x H)
+            term += amplitude[:, i, None, :] * np.sin(parts["frequency"][:, i, None, None] * t
+                                                      + parts["phase"][:, i, None, None] + shift[:, i, None, :])
+        return term
 
     def targets(self, prepared, state, observation, t, xp=np):
         x = gathered(observation.hinges, prepared["inputs"])
@@ -267,6 +271,39 @@ class GlobalSCN(SCN):
         x = gathered(local, prepared["inputs"])
         raw = ((x @ prepared["w"])[..., 0] + (broadcast[:, None, :] @ prepared["u"])[..., 0]
                + prepared["b"] + prepared["fourier"][:, t : t + 1])
+        return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
+
+
+
+@dataclass(frozen=True)
+class SteerSCN(WaveSCN):
+    """The travelling wave steered by the core's heading ψ (the yaw of its x axis from the world's
+    +x, the direction the fitness rewards): sinusoid i at hinge j is
+    A_i (1 + m_i·p_j + s_i y_j sin ψ) sin(ω_i t + φ_i + k_i·p_j), with y_j the hinge's lateral
+    rest position in the core's frame (the second coordinate of p_j, in units of POSITION_SCALE).
+    Once the body has turned, the sinusoids grow on one side and shrink on the other, by a
+    learned amount per sinusoid (s_i, sign included): one hinge side pushes harder, which turns
+    a walking body back. Nothing is carried between steps; ψ is read live from the core."""
+
+    def parameter_slices(self) -> dict[str, slice]:
+        slices = super().parameter_slices()
+        end = max(part.stop for part in slices.values())
+        return {**slices, "steer": slice(end, end + self.sinusoids)}
+
+    def prepare(self, params, layout, num_controls):
+        """The wave's term and the steering term, each (episodes x num_controls x hinges):
+        fourier(t) = F0[t] + sin ψ_t · F1[t]."""
+        prepared, state = super().prepare(params, layout, num_controls)
+        parts = self.split(params)
+        place = layout.position / POSITION_SCALE  # (H, 3)
+        amplitude = parts["amplitude"][:, :, None] * parts["steer"][:, :, None] * place[None, None, :, 1]
+        return {**prepared, "steering": self.wave_term(parts, place, amplitude, num_controls)}, state
+
+    def targets(self, prepared, state, observation, t, xp=np):
+        _, sin, _ = heading(observation.core, xp)
+        x = gathered(observation.hinges, prepared["inputs"])
+        raw = ((x @ prepared["w"])[..., 0] + prepared["b"] + prepared["fourier"][:, t]
+               + sin[:, None] * prepared["steering"][:, t])
         return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from decloco.controllers.networks import CPG, MLP4, SCN, Controller, GlobalSCN, WaveSCN
+from decloco.controllers.networks import CPG, MLP4, SCN, Controller, GlobalSCN, SteerSCN, WaveSCN
 from decloco.errors import UserError
 
 
@@ -58,6 +58,7 @@ CONTROLLERS: dict[str, ControllerKind] = {
         ControllerKind("mlp4", "#d62728", MLP4, ablates="sinusoids"),
         ControllerKind("cpg", "#9467bd", CPG, fixed_neighbours=0, adds="Revolve2's CPG network, weights from grid positions"),
         ControllerKind("wave", "#ff7f0e", WaveSCN, adds="a travelling wave: phase and amplitude from rest position"),
+        ControllerKind("steer", "#e377c2", SteerSCN, adds="the wave, its amplitude tilted across the body by the heading"),
         ControllerKind("global", "#8c564b", GlobalSCN, adds="poses in the heading frame, the core's velocity and heading"),
     )
 }
