@@ -1,0 +1,31 @@
+"""How much do wave-four's gaits turn on new bodies? The dev set generated:20:5, 4 micro-perturbed
+episodes each, seeds 0-2 (output: studies/flip-dev/turn.log; fitness study §9).
+
+    .venv/bin/python studies/turn_dev.py
+"""
+import numpy as np, decloco, json
+from decloco.bodies import build_model
+from decloco.controllers import read_params
+from decloco.simulation import Engine, SimulationConfig
+from decloco.simulation.perturbation import episode_perturbations
+bodies = decloco.bodies("generated:20:5")
+robots = [build_model(b) for b in bodies]
+rows = []
+for seed in (0, 1, 2):
+    controller, params, _ = read_params(f"studies/body-aware/four-wave-s{seed}/best.json")
+    with Engine(robots, config=SimulationConfig(), threads=1) as engine:
+        for robot in robots:
+            noise = np.random.default_rng(seed).normal(0, 1e-4, (4, SimulationConfig().num_controls, robot.num_hinges))
+            (ep,) = engine.run(controller, np.tile(params, (4, 1)), record_states=True, bodies=[robot.body.name], target_noise=[noise])
+            q = ep.states[:, -1, 4:8]  # qpos[3:7] = w x y z
+            w, x, y, z = q.T
+            yaw = np.degrees(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+            d = ep.core_end - ep.core_start
+            travel = np.degrees(np.arctan2(d[:, 1], d[:, 0]))
+            dist = np.hypot(d[:, 0], d[:, 1])
+            rows.append((seed, robot.body.name, np.median(d[:, 0]), np.median(dist), np.median(np.abs(yaw)), np.median(travel)))
+            print(seed, robot.body.name, f"dx {np.median(d[:,0]):+.2f} |xy| {np.median(dist):.2f} |yaw| {np.median(np.abs(yaw)):5.0f}  travel dir {np.median(travel):+5.0f}", flush=True)
+r = np.array([row[2:] for row in rows], dtype=float)
+moving = r[:, 1] >= 0.15
+print("moving", moving.mean(), "of which |yaw|>45:", (r[moving, 2] > 45).mean(), " forward (|dir|<45):", (np.abs(r[moving, 3]) < 45).mean(),
+      " backward (|dir|>135):", (np.abs(r[moving, 3]) > 135).mean())
