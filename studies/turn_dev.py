@@ -3,7 +3,7 @@ episodes each, seeds 0-2 (output: studies/flip-dev/turn.log; fitness study §9).
 
     .venv/bin/python studies/turn_dev.py
 """
-import numpy as np, decloco, json
+import numpy as np, decloco
 from decloco.bodies import build_model
 from decloco.controllers import read_params
 from decloco.simulation import Engine, SimulationConfig
@@ -21,11 +21,16 @@ for seed in (0, 1, 2):
             w, x, y, z = q.T
             yaw = np.degrees(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
             d = ep.core_end - ep.core_start
-            travel = np.degrees(np.arctan2(d[:, 1], d[:, 0]))
+            travel = np.degrees(np.arctan2(np.median(d[:, 1]), np.median(d[:, 0])))  # of the median displacement
             dist = np.hypot(d[:, 0], d[:, 1])
-            rows.append((seed, robot.body.name, np.median(d[:, 0]), np.median(dist), np.median(np.abs(yaw)), np.median(travel)))
-            print(seed, robot.body.name, f"dx {np.median(d[:,0]):+.2f} |xy| {np.median(dist):.2f} |yaw| {np.median(np.abs(yaw)):5.0f}  travel dir {np.median(travel):+5.0f}", flush=True)
+            rows.append((seed, robot.body.name, np.median(d[:, 0]), np.median(dist), np.median(np.abs(yaw)), travel))
+            print(seed, robot.body.name, f"dx {np.median(d[:,0]):+.2f} |xy| {np.median(dist):.2f} |yaw| {np.median(np.abs(yaw)):5.0f}  travel dir {travel:+5.0f}", flush=True)
 r = np.array([row[2:] for row in rows], dtype=float)
+seeds = np.array([row[0] for row in rows])
+for seed in (0, 1, 2):
+    print(f"seed {seed}: median net turn |yaw| {np.median(r[seeds == seed, 2]):.0f} degrees")
 moving = r[:, 1] >= 0.15
-print("moving", moving.mean(), "of which |yaw|>45:", (r[moving, 2] > 45).mean(), " forward (|dir|<45):", (np.abs(r[moving, 3]) < 45).mean(),
-      " backward (|dir|>135):", (np.abs(r[moving, 3]) > 135).mean())
+print(f"net turn > 90 degrees: {(r[:, 2] > 90).mean():.0%} of {len(r)} body-seed pairs; moving >= 0.15 m: {moving.mean():.0%}")
+direction = np.abs(r[moving, 3])
+print(f"of the movers: within 45 degrees of +x {(direction < 45).mean():.0%}, sideways (45-135) "
+      f"{((direction >= 45) & (direction <= 135)).mean():.0%}, backwards (> 135) {(direction > 135).mean():.0%}")

@@ -1,5 +1,5 @@
 """Controllers that know their body (docs/controllers.md): the hinge layout a controller is
-prepared with, the three kinds beyond the paper against hand computations (Revolve2's CPG
+prepared with, the kinds beyond the paper against hand computations (Revolve2's CPG
 written down from its source), and the registry as the one place a kind is added."""
 
 from __future__ import annotations

@@ -274,7 +274,6 @@ class GlobalSCN(SCN):
         return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
 
 
-
 @dataclass(frozen=True)
 class SteerSCN(WaveSCN):
     """The travelling wave steered by the core's heading ψ (the yaw of its x axis from the world's
