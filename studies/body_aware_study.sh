@@ -29,8 +29,8 @@
 # wave on both pools, seeds 1 and 2.
 #
 # Stage 3, steering (2026-12-18): on the dev set generated:20:5, wave-four's gaits turn the new
-# bodies by a median 57-94 degrees in 6 s (40 % by more than 90), 60 % of the moving ones travel
-# sideways (45-135 degrees off +x) and 4 % backwards, so a reversed clock did not help (fitness study §9).
+# bodies by a median 57-94 degrees in 6 s (40 % by more than 90), 62 % of the moving ones travel
+# sideways (45-135 degrees off +x) and 13 % backwards, so a reversed clock did not help (fitness study §9).
 # `steer` adds a turn signal to the wave. Its pilot is one seed on the four (E), at the same
 # budget and seed as four-wave-s0. Rule, stated before it ran: steer gets seeds 1 and 2 when its
 # share of held-out bodies at median dx >= 0.15 m is at least four-wave-s0's 34 %; a seed-0 pilot
