@@ -196,22 +196,18 @@ class WaveSCN(SCN):
     def prepare(self, params, layout, num_controls):
         """The Fourier term now differs per hinge: (episodes x num_controls x hinges)."""
         parts = self.split(params)
+        s = self.sinusoids
         place = layout.position / POSITION_SCALE  # (H, 3)
-        gain = 1.0 + parts["gain"].reshape(-1, self.sinusoids, 3) @ place.T  # (E, S, H)
-        fourier = self.wave_term(parts, place, parts["amplitude"][:, :, None] * gain, num_controls)
+        shift = parts["wave"].reshape(-1, s, 3) @ place.T  # (E, S, H)
+        gain = 1.0 + parts["gain"].reshape(-1, s, 3) @ place.T
+        t = np.arange(num_controls, dtype=np.float64)[None, :, None]
+        amplitude = parts["amplitude"][:, :, None] * gain  # (E, S, H)
+        fourier = np.zeros((len(shift), num_controls, layout.num_hinges))
+        for i in range(s):  # one sinusoid at a time: (E x T x H), never (E x T x S x H)
+            fourier += amplitude[:, i, None, :] * np.sin(parts["frequency"][:, i, None, None] * t
+                                                         + parts["phase"][:, i, None, None] + shift[:, i, None, :])
         return {"inputs": input_indices(layout, self.neighbours), "w": parts["w"][:, :, None].copy(),
                 "b": parts["b"], "fourier": fourier}, {}
-
-    def wave_term(self, parts: dict[str, np.ndarray], place: np.ndarray, amplitude: np.ndarray,
-                  num_controls: int) -> np.ndarray:
-        """(E x num_controls x H) Σ_i amplitude_ij sin(ω_i t + φ_i + k_i·p_j) for amplitudes (E x S x H)."""
-        shift = parts["wave"].reshape(-1, self.sinusoids, 3) @ place.T  # (E, S, H)
-        t = np.arange(num_controls, dtype=np.float64)[None, :, None]
-        term = np.zeros((len(shift), num_controls, len(place)))
-        for i in range(self.sinusoids):  # one sinusoid at a time: (E x T x H), never (E x T x S x H)
-            term += amplitude[:, i, None, :] * np.sin(parts["frequency"][:, i, None, None] * t
-                                                      + parts["phase"][:, i, None, None] + shift[:, i, None, :])
-        return term
 
     def targets(self, prepared, state, observation, t, xp=np):
         x = gathered(observation.hinges, prepared["inputs"])
@@ -281,8 +277,8 @@ class SteerSCN(WaveSCN):
     A_i (1 + m_i·p_j + s_i y_j sin ψ) sin(ω_i t + φ_i + k_i·p_j), with y_j the hinge's lateral
     rest position in the core's frame (the second coordinate of p_j, in units of POSITION_SCALE).
     Once the body has turned, the sinusoids grow on one side and shrink on the other, by a
-    learned amount per sinusoid (s_i, sign included): one hinge side pushes harder, which turns
-    a walking body back. Nothing is carried between steps; ψ is read live from the core."""
+    learned amount per sinusoid (s_i, sign included), so that a learned s_i can make one side
+    push harder and turn the body back. Nothing is carried between steps; ψ is read live."""
 
     def parameter_slices(self) -> dict[str, slice]:
         slices = super().parameter_slices()
@@ -294,9 +290,17 @@ class SteerSCN(WaveSCN):
         fourier(t) = F0[t] + sin ψ_t · F1[t]."""
         prepared, state = super().prepare(params, layout, num_controls)
         parts = self.split(params)
+        s = self.sinusoids
         place = layout.position / POSITION_SCALE  # (H, 3)
+        shift = parts["wave"].reshape(-1, s, 3) @ place.T  # (E, S, H)
         amplitude = parts["amplitude"][:, :, None] * parts["steer"][:, :, None] * place[None, None, :, 1]
-        return {**prepared, "steering": self.wave_term(parts, place, amplitude, num_controls)}, state
+        t = np.arange(num_controls, dtype=np.float64)[None, :, None]
+        steering = np.zeros_like(prepared["fourier"])
+        for i in range(s):  # WaveSCN.prepare's loop with the steering amplitudes; the wave's own code
+            # stays as it was, because the report's episode cache keys every wave run by it
+            steering += amplitude[:, i, None, :] * np.sin(parts["frequency"][:, i, None, None] * t
+                                                          + parts["phase"][:, i, None, None] + shift[:, i, None, :])
+        return {**prepared, "steering": steering}, state
 
     def targets(self, prepared, state, observation, t, xp=np):
         _, sin, _ = heading(observation.core, xp)
