@@ -11,6 +11,7 @@ import csv
 import errno
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -217,6 +218,12 @@ def test_enospc_at_a_report_leaves_the_previous_one_whole(tmp_path, monkeypatch,
 # --- a Ray actor dies ------------------------------------------------------------------------------
 
 
+# Ray's C++ core writes info lines straight to the process's stderr, before any log level applies:
+# the first Ray session on a machine prints "[2026-12-18 11:39:00,970 I 6169 6169]
+# authentication_token_loader.cc:421: Generated new authentication token ...". Not ours, and once.
+RAY_NATIVE_INFO = re.compile(r"^\[\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d+ I \d+ \d+\] \w+\.cc:\d+: ")
+
+
 def _actor_pids() -> list[int]:
     found = subprocess.run(["pgrep", "-f", "ray::EvaluationActor"], capture_output=True, text=True).stdout.split()
     return [int(pid) for pid in found]
@@ -254,7 +261,7 @@ def test_a_ray_actor_killed_mid_run_stops_it_in_one_line_and_it_resumes_exactly(
         assert pids, "no evaluation actor found"
         os.kill(pids[0], 9)
         _, stderr = process.communicate(timeout=300)
-        lines = stderr.strip().splitlines()
+        lines = [line for line in stderr.strip().splitlines() if not RAY_NATIVE_INFO.match(line)]
         assert process.returncode == 1, stderr[-3000:]
         assert len(lines) == 1 and "Ray actor" in lines[0] and "--resume" in lines[0], stderr[-3000:]
         assert read_checkpoint(run / "checkpoint.pkl").generation == 1
