@@ -11,7 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from decloco.controllers.networks import CPG, MLP4, SCN, Controller, GlobalSCN, SteerSCN, WaveSCN
+from decloco.controllers.networks import CPG, MLP4, SCN, Controller, GlobalSCN, WaveSCN
+from decloco.controllers.steer import SteerSCN
 from decloco.errors import UserError
 
 

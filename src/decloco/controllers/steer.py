@@ -1,0 +1,55 @@
+"""The wave steered by the heading (docs/controllers.md): a kind beyond the paper, in its own module.
+
+It lives apart from ``networks.py`` because the report's episode cache keys every evaluation by
+that module's code (``reporting.episode_cache.EPISODE_MODULES``): a kind added there would void
+the cached episodes of every run of every kind. This class's own methods, and those it inherits,
+are in its key all the same.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from decloco.bodies.geometry import HINGE_RANGE
+from decloco.controllers.networks import POSITION_SCALE, WaveSCN, gathered, heading
+
+
+@dataclass(frozen=True)
+class SteerSCN(WaveSCN):
+    """The travelling wave steered by the core's heading ψ (the yaw of its x axis from the world's
+    +x, the direction the fitness rewards): sinusoid i at hinge j is
+    A_i (1 + m_i·p_j + s_i y_j sin ψ) sin(ω_i t + φ_i + k_i·p_j), with y_j the hinge's lateral
+    rest position in the core's frame (the second coordinate of p_j, in units of POSITION_SCALE).
+    Once the body has turned, the sinusoids grow on one side and shrink on the other, by a
+    learned amount per sinusoid (s_i, sign included), so that a learned s_i can make one side
+    push harder and turn the body back. Nothing is carried between steps; ψ is read live."""
+
+    def parameter_slices(self) -> dict[str, slice]:
+        slices = super().parameter_slices()
+        end = max(part.stop for part in slices.values())
+        return {**slices, "steer": slice(end, end + self.sinusoids)}
+
+    def prepare(self, params, layout, num_controls):
+        """The wave's term and the steering term, each (episodes x num_controls x hinges):
+        fourier(t) = F0[t] + sin ψ_t · F1[t]."""
+        prepared, state = super().prepare(params, layout, num_controls)
+        parts = self.split(params)
+        s = self.sinusoids
+        place = layout.position / POSITION_SCALE  # (H, 3)
+        shift = parts["wave"].reshape(-1, s, 3) @ place.T  # (E, S, H)
+        amplitude = parts["amplitude"][:, :, None] * parts["steer"][:, :, None] * place[None, None, :, 1]
+        t = np.arange(num_controls, dtype=np.float64)[None, :, None]
+        steering = np.zeros_like(prepared["fourier"])
+        for i in range(s):  # WaveSCN.prepare's loop, with the steering amplitudes
+            steering += amplitude[:, i, None, :] * np.sin(parts["frequency"][:, i, None, None] * t
+                                                          + parts["phase"][:, i, None, None] + shift[:, i, None, :])
+        return {**prepared, "steering": steering}, state
+
+    def targets(self, prepared, state, observation, t, xp=np):
+        _, sin, _ = heading(observation.core, xp)
+        x = gathered(observation.hinges, prepared["inputs"])
+        raw = ((x @ prepared["w"])[..., 0] + prepared["b"] + prepared["fourier"][:, t]
+               + sin[:, None] * prepared["steering"][:, t])
+        return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
