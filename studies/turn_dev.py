@@ -6,20 +6,20 @@ episodes each, seeds 0-2 (output: studies/flip-dev/turn.log; fitness study §9).
 import numpy as np, decloco
 from decloco.bodies import build_model
 from decloco.controllers import read_params
+from decloco.controllers.networks import heading
 from decloco.simulation import Engine, SimulationConfig
-from decloco.simulation.perturbation import episode_perturbations
 bodies = decloco.bodies("generated:20:5")
 robots = [build_model(b) for b in bodies]
+config = SimulationConfig()
 rows = []
 for seed in (0, 1, 2):
     controller, params, _ = read_params(f"studies/body-aware/four-wave-s{seed}/best.json")
-    with Engine(robots, config=SimulationConfig(), threads=1) as engine:
+    with Engine(robots, config=config, threads=1) as engine:
         for robot in robots:
-            noise = np.random.default_rng(seed).normal(0, 1e-4, (4, SimulationConfig().num_controls, robot.num_hinges))
+            noise = np.random.default_rng(seed).normal(0, 1e-4, (4, config.num_controls, robot.num_hinges))
             (ep,) = engine.run(controller, np.tile(params, (4, 1)), record_states=True, bodies=[robot.body.name], target_noise=[noise])
-            q = ep.states[:, -1, 4:8]  # qpos[3:7] = w x y z
-            w, x, y, z = q.T
-            yaw = np.degrees(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+            core = ep.states[:, -1, 1:8]  # state = [time, qpos...]: the core's x y z, then w x y z
+            yaw = np.degrees(heading(np.concatenate([core[:, :3], core[:, 4:7], core[:, 3:4]], axis=1))[2])
             d = ep.core_end - ep.core_start
             travel = np.degrees(np.arctan2(np.median(d[:, 1]), np.median(d[:, 0])))  # of the median displacement
             dist = np.hypot(d[:, 0], d[:, 1])

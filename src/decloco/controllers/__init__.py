@@ -11,6 +11,6 @@ from decloco.controllers.steer import SteerSCN
 
 __all__ = [
     "CONTROLLERS", "CPG", "MLP4", "SCN", "STATE_SIZE", "Controller", "ControllerKind", "GlobalSCN", "Observation",
-    "SineGait", "SteerSCN", "WaveSCN", "controller_kind", "controller_names", "make_controller", "random_params", "read_params",
-    "register", "unregister", "write_params",
+    "SineGait", "SteerSCN", "WaveSCN", "controller_kind", "controller_names", "make_controller", "random_params",
+    "read_params", "register", "unregister", "write_params",
 ]
