@@ -16,6 +16,7 @@ title = "Smoke study"
 machine = "the test machine"
 goal = "decloco"
 paper = "paper"
+paper_budget = ["paper"]
 repeats = 4
 transfer = "generated:3:9"
 
@@ -117,7 +118,17 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
     compute = text.split("## Compute", 1)[1].split("\n## ", 1)[0]  # each run's machine: its group's, or the study's
     assert next(line for line in compute.splitlines() if line.startswith("| fast-s0 |")).endswith(" | a laptop |")
     assert next(line for line in compute.splitlines() if line.startswith("| decloco-s0 |")).endswith(" | the study's |")
-    assert sum(line.startswith("| spider | ") for line in text.splitlines()) == 1 and "| babyb | test |" in text
+    every_body = text.split("## All bodies", 1)[1].split("\n## ", 1)[0]
+    assert sum(line.startswith("| spider | ") for line in every_body.splitlines()) == 1 and "| babyb | test |" in every_body
+    budget = text.split("## The paper's experiment at its budget", 1)[1].split("\n## ", 1)[0]
+    assert "### paper: `paper-s0`" in budget and "paper. Generation 2 of 2: it stopped before generation 150" in budget
+    assert "(results/paper_budget_fig6_paper.png)" in budget and "(results/paper_budget_fig7a_paper.png)" in budget
+    assert [line.split(" | ")[0] for line in budget.splitlines() if line.startswith("| 1 |") or line.startswith("| 2 |")] == [
+        "| 1", "| 2"]  # Figure 6 as numbers: generation 1 and the last
+    claims = [line for line in budget.splitlines() if line.startswith(("- Figure ", "- Locomotion"))]
+    assert claims[0].startswith("- Locomotion, the paper: ") and claims[1].startswith("- Figure 6, the paper: *the fitness tends to converge")
+    assert "**not reached yet (generation 2 of 150)**" in claims[1]
+    assert "**untested: no SCN-0 run at this budget**" in claims[-1]  # scn0 trained, but not at this budget
     figures = sorted(p.name for p in (tmp_path / "docs" / "results").iterdir())
     assert {"fig8_ablation.png", "displacement_decloco.png", "transfer_held_out.png"} <= set(figures)
     for name in figures:

@@ -6,6 +6,9 @@
     machine = "2 cores (Intel Xeon, shared), MuJoCo 4.0.1"
     goal = "decloco"                # the shipped group whose model the goal is checked on
     paper = "decloco-paper"         # optional: the group trained with the paper's exact formulation
+    paper_budget = ["paper-150"]    # optional: groups trained with --preset paper towards its budget
+                                    # (generation [run] read_best_at): the report's section on the
+                                    # paper's Figures 6 to 8 at the paper's budget
     repeats = 16                    # optional: episodes per (run, body) in the re-runs (default 16)
     perturb = 1e-4                  # optional: their micro-perturbation's σ (default 1e-4; 0: one
                                     # deterministic episode, with repeats = 1)
@@ -47,7 +50,7 @@ from decloco.simulation.perturbation import DEFAULT_SIGMA
 from decloco.userfiles import read_user_text
 
 ROLES = ("shipped", "generalist", "physics", "baseline", "specialist", "calibration", "previous")
-TOP_KEYS = ("title", "machine", "goal", "paper", "repeats", "perturb", "transfer", "transfer_repeats", "group")
+TOP_KEYS = ("title", "machine", "goal", "paper", "paper_budget", "repeats", "perturb", "transfer", "transfer_repeats", "group")
 TRANSFER_ROLES = ("shipped", "generalist", "physics")  # groups whose every run is measured on the held-out bodies
 DEFAULT_REPEATS = 16
 GROUP_KEYS = ("name", "role", "label", "runs", "note", "against", "machine")
@@ -79,6 +82,7 @@ class Manifest:
     transfer: tuple[Body, ...] = ()  # held-out bodies of the transfer section; none: no section
     transfer_set: str = ""  # the body set that named them, for the report's text
     transfer_repeats: int = DEFAULT_REPEATS  # episodes per held-out body
+    paper_budget: tuple[str, ...] = ()  # groups trained with the paper's preset towards its budget
 
 
 def read_manifest(path: str | Path) -> Manifest:
@@ -111,6 +115,13 @@ def read_manifest(path: str | Path) -> Manifest:
     paper = document.get("paper")
     if paper is not None and paper not in names:
         raise UserError(f"{path}: paper {paper!r} is not the name of a group")
+    budget = document.get("paper_budget", [])
+    budget = [budget] if isinstance(budget, str) else budget
+    if not isinstance(budget, list) or not all(isinstance(name, str) for name in budget):
+        raise UserError(f"{path}: paper_budget must be a list of group names, got {budget!r}")
+    unknown_budget = next((name for name in budget if name not in names), None)
+    if unknown_budget is not None:
+        raise UserError(f"{path}: paper_budget {unknown_budget!r} is not the name of a group")
     repeats, perturb = document.get("repeats", DEFAULT_REPEATS), document.get("perturb", DEFAULT_SIGMA)
     if isinstance(repeats, bool) or not isinstance(repeats, int) or not 1 <= repeats <= MAX_REPEATS:
         raise UserError(f"{path}: repeats must be a whole number from 1 to {MAX_REPEATS}, got {repeats!r}")
@@ -132,7 +143,8 @@ def read_manifest(path: str | Path) -> Manifest:
     return Manifest(str(document.get("title", "Reproduction study")), str(document.get("machine", "not recorded")),
                     goal, paper, tuple(groups), repeats=repeats, perturb=float(perturb) or None,
                     transfer=_held_out(document.get("transfer"), groups, path),
-                    transfer_set=str(document.get("transfer", "")), transfer_repeats=transfer_repeats)
+                    transfer_set=str(document.get("transfer", "")), transfer_repeats=transfer_repeats,
+                    paper_budget=tuple(dict.fromkeys(budget)))
 
 
 def _held_out(selection, groups: list[GroupEntry], path: Path) -> tuple[Body, ...]:

@@ -21,10 +21,15 @@ from decloco.reporting.claims import (
     train_test, transfer_rows,
 )
 
+from decloco.reporting.budget import (
+    PACE_GENERATIONS, PAPER_CONVERGED_BY, PAPER_GENERATIONS, budget_claims, budget_groups, kinetics, milestones,
+    pace, paper_steps,
+)
 from decloco.reporting.results import Study
 
 
-def document(study: Study, figure_paths: list[Path], manifest_name: str) -> list[str]:
+def document(study: Study, figure_paths: list[Path], manifest_name: str, *,
+             budget_figures: dict[str, list[Path]] | None = None) -> list[str]:
     measure = ("a deterministic re-run" if study.perturb is None else
                f"the median over {study.repeats} micro-perturbed re-runs (N(0, {study.perturb:g}) rad on every "
                "joint target, the same draws for every run; docs/measurement.md)")
@@ -41,6 +46,7 @@ def document(study: Study, figure_paths: list[Path], manifest_name: str) -> list
     lines += _transfer_section(study)
     lines += _inputs_section(study)
     lines += _physics_section(study)
+    lines += _budget_section(study, budget_figures or {})
     lines += _specialist_section(study)
     lines += _ablation_section(study)
     lines += _fitness_study_section(study)
@@ -235,6 +241,71 @@ def _physics_section(study: Study) -> list[str]:
                           "**at least as good**" if c.met else "**not as good**"))
     return lines + ["", "Wall times are each training's own (generations.csv), on the machine named above; runs "
                     "that shared cores with other runs, or ran on other machines, are not a side-by-side timing.", ""]
+
+
+def _budget_section(study: Study, figure_paths: dict[str, list[Path]]) -> list[str]:
+    """The paper's experiment at its budget: each paper-budget group's curve (Figure 6) as a table,
+    the perturbed measure of its best, and what the paper says of Figures 6 to 8 decided by rule."""
+    groups = budget_groups(study)
+    if not groups:
+        return []
+    lines = ["## The paper's experiment at its budget", "",
+             f"The paper's search ran {PAPER_GENERATIONS} generations of {paper_steps(1):,} physics steps each "
+             f"({paper_steps(PAPER_GENERATIONS):,} in all, {paper_steps(150):,} to generation 150, where it reads its "
+             "best). These groups are `--preset paper` (its fitness, PGPE + ClipUp, popsize 254, four bodies, "
+             "deterministic episodes) trained towards that budget; every number of their best below is the "
+             "study's perturbed measure.", ""]
+    for group in groups:
+        for result in group.runs:
+            at = kinetics(result)
+            steps = result.physics_steps
+            status = f"Generation {at.done} of {at.planned}" + (
+                "" if at.complete else
+                f": **in progress**; the claims about generation {at.reading} wait for it, and its best below "
+                "is the best so far" if at.done < at.planned else
+                f": it stopped before generation {at.reading}, where the paper reads its best")
+            lines += [f"### {group.name}: `{result.run.name}`", "",
+                      f"{group.label}. {status}. Popsize {result.run.best.metadata.get('config', {}).get('run', {}).get('popsize', '?')} "
+                      f"on {', '.join(result.run.pool)}; physics steps so far: {steps:,} ({steps / paper_steps(at.reading):.0%} of the "
+                      f"paper's to generation {at.reading}); wall time {_hours(result.run.wall_seconds)} on "
+                      f"{group.machine or study.machine}. Its best: {result.run.best.origin or 'best.json'}."]
+            seconds, speed = pace(result)
+            if at.done < PAPER_GENERATIONS and math.isfinite(seconds):
+                ahead = [(goal, (goal - at.done) * seconds) for goal in sorted({at.reading, PAPER_GENERATIONS})
+                         if goal > at.done]
+                lines[-1] += (f" At the pace of its last {min(PACE_GENERATIONS, at.done)} generations ({_hours(seconds)} a "
+                              f"generation, {speed:,.0f} physics steps/s): "
+                              + ", ".join(f"generation {goal} in {_hours(left)} more" for goal, left in ahead) + ".")
+            lines.append("")
+        lines += [f"![{path.stem}]({path.as_posix()})" for path in figure_paths.get(group.name, [])] + [""]
+        selected = group.selected
+        lines += [f"Figure 6 as numbers ({selected.run.name}): the generation's median fitness, the best and worst "
+                  "seen so far (the paper's band), and the search centre's fitness over perturbed episodes "
+                  "where the run measured it.", "",
+                  _row("generation", "median", "best so far", "worst so far", "centre, perturbed"),
+                  "|---:|---:|---:|---:|---:|"]
+        lines += [_row(str(m["generation"]), f"{m['median']:+.3f}", f"{m['best']:+.3f}", f"{m['worst']:+.3f}",
+                       f"{m['centre']:+.3f}" if math.isfinite(m["centre"]) else "")
+                  for m in milestones(selected)]
+        report = selected.report
+        lines += ["", f"Its best on the six bodies: the median over {study.repeats} micro-perturbed episodes "
+                  "[p10, p90].", "",
+                  _row("body", "set", "dx (m)", "\\|xy\\| (m)", "fitness"), "|---|---|---:|---:|---:|"]
+        for body in SIX:
+            if body in report.bodies:
+                episodes = report.bodies[body]
+                lines.append(_row(body, episodes.group, *(
+                    f"{episodes.median(term)[0]:+.3f} [{episodes.quantile(term, 0.1)[0]:+.3f}, "
+                    f"{episodes.quantile(term, 0.9)[0]:+.3f}]" for term in ("displacement_x", "displacement_xy",
+                                                                           "fitness"))))
+        lines += ["", f"What the paper says of its figures, and what this run says (convergence: \"after about "
+                  f"{PAPER_CONVERGED_BY} generations\"):", ""]
+        lines += [f"- {claim.figure}, the paper: *{claim.says}*. Rule: {claim.rule}: **{claim.verdict}**"
+                  + (f". {claim.evidence}" if claim.evidence else ".") for claim in budget_claims(study, group)]
+        lines.append("")
+    if "" in figure_paths:
+        lines += [f"![{path.stem}]({path.as_posix()})" for path in figure_paths[""]] + [""]
+    return lines
 
 
 def _generalist_lines(check) -> list[str]:

@@ -131,6 +131,7 @@ class Study:
     transfer_set: str = ""  # the manifest's held-out body set
     transfer_repeats: int = 1
     cache: EpisodeCache | None = None  # where the re-runs' episodes were read from and stored
+    paper_budget: tuple[str, ...] = ()  # groups trained with the paper's preset towards its budget
 
     def group(self, name: str) -> Group | None:
         return next((group for group in self.groups if group.name == name), None)

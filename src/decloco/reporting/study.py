@@ -27,6 +27,7 @@ from decloco.controllers import write_params
 from decloco.evolution.rundir import CSV_FILE
 from decloco.evolution.schedule import measured_bodies
 from decloco.reporting import figures, markdown
+from decloco.reporting.budget import budget_groups, kinetics
 from decloco.reporting.claims import GENERALIST, SIX
 from decloco.reporting.episode_cache import EpisodeCache
 from decloco.reporting.evaluation import Report, evaluate_solutions, select_bodies
@@ -66,7 +67,7 @@ def load_study(manifest: str | Path, *, threads: int | None = None, cache: Episo
         groups.append(group)
     study = Study(entries.title, entries.machine, entries.goal, groups, bodies, paper=entries.paper,
                   repeats=entries.repeats, perturb=entries.perturb, transfer_set=entries.transfer_set,
-                  transfer_repeats=entries.transfer_repeats, cache=cache)
+                  transfer_repeats=entries.transfer_repeats, cache=cache, paper_budget=entries.paper_budget)
     if study.perturb is not None:  # how much was luck: the single unperturbed episode of each shipped model
         six = [body for body in every_body if body.name in SIX]
         for group in study.role("shipped") + study.role("previous"):
@@ -123,17 +124,47 @@ def ship_models(study: Study, models: Path) -> list[Path]:
 def write_results(study: Study, output: Path, *, manifest_name: str) -> list[Path]:
     """``output`` (markdown) and its PNG figures in ``output``'s folder under ``results/``."""
     folder = output.parent / "results"
-    written = _figures(study, folder)
-    lines = markdown.document(study, [path.relative_to(output.parent) for path in written], manifest_name)
+    written, budget = _figures(study, folder), _budget_figures(study, folder)
+    lines = markdown.document(study, [path.relative_to(output.parent) for path in written], manifest_name,
+                              budget_figures={name: [path.relative_to(output.parent) for path in paths]
+                                              for name, paths in budget.items()})
     output.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(output, "\n".join(lines) + "\n")
-    return [output, *written]
+    return [output, *written, *(path for paths in budget.values() for path in paths)]
+
+
+def _budget_figures(study: Study, folder: Path) -> dict[str, list[Path]]:
+    """The paper's Figures 6, 7a and 7b for each paper-budget group's selected seed, and Figure 8
+    of those groups together when there are several: group name ("" for Figure 8) -> PNGs."""
+    written: dict[str, list[Path]] = {}
+    groups = budget_groups(study)
+    for group in groups:
+        selected = group.selected
+        at = kinetics(selected)
+        name = f"{group.name} s{selected.seed}"
+        paths = figures.save_figure(
+            figures.kinetics_figure(selected.run.generations, f"Fitness kinetics: {name}, generation {at.done} "
+                                                              f"of {at.planned}"),
+            folder / f"paper_budget_fig6_{group.name}", formats=("png",), dpi=80)
+        six = selected.report.only([body for body in SIX if body in selected.report.bodies])
+        paths += figures.save_figure(figures.per_body_figure(six, f"Fitness per body: {name}"),
+                                     folder / f"paper_budget_fig7a_{group.name}", formats=("png",), dpi=80)
+        paths += figures.save_figure(figures.groups_figure(selected.report, f"Training vs test bodies: {name}"),
+                                     folder / f"paper_budget_fig7b_{group.name}", formats=("png",), dpi=80)
+        written[group.name] = paths
+    if len(groups) > 1:
+        curves = [(f"{group.name} s{result.seed}", result.run.controller_name, result.run.generations)
+                  for group in groups for result in group.runs]
+        written[""] = figures.save_figure(figures.ablation_figure(curves), folder / "paper_budget_fig8",
+                                          formats=("png",), dpi=80)
+    return written
 
 
 def _figures(study: Study, folder: Path) -> list[Path]:
     written: list[Path] = []
     curves = [(f"{group.name} s{result.seed}", result.run.controller_name, result.run.generations)
-              for group in study.groups if group.role in ("shipped", "baseline") for result in group.runs]
+              for group in study.groups if group.role in ("shipped", "baseline")
+              and group.name not in study.paper_budget for result in group.runs]  # those have their own Figure 8
     if curves:
         written += figures.save_figure(figures.ablation_figure(curves), folder / "fig8_ablation", formats=("png",), dpi=80)
     goal = study.group(study.goal)
