@@ -142,22 +142,25 @@ def _budget_figures(study: Study, folder: Path) -> dict[str, list[Path]]:
         selected = group.selected
         at = kinetics(selected)
         name = f"{group.name} s{selected.seed}"
-        paths = figures.save_figure(
-            figures.kinetics_figure(selected.run.generations, f"Fitness kinetics: {name}, generation {at.done} "
-                                                              f"of {at.planned}"),
-            folder / f"paper_budget_fig6_{group.name}", formats=("png",), dpi=80)
-        six = selected.report.only([body for body in SIX if body in selected.report.bodies])
-        paths += figures.save_figure(figures.per_body_figure(six, f"Fitness per body: {name}"),
-                                     folder / f"paper_budget_fig7a_{group.name}", formats=("png",), dpi=80)
-        paths += figures.save_figure(figures.groups_figure(selected.report, f"Training vs test bodies: {name}"),
-                                     folder / f"paper_budget_fig7b_{group.name}", formats=("png",), dpi=80)
-        written[group.name] = paths
+        written[group.name] = _paper_figures(
+            selected, name, f"{name}, generation {at.done} of {at.planned}",
+            [folder / f"paper_budget_fig{figure}_{group.name}" for figure in ("6", "7a", "7b")])
     if len(groups) > 1:
         curves = [(f"{group.name} s{result.seed}", result.run.controller_name, result.run.generations)
                   for group in groups for result in group.runs]
         written[""] = figures.save_figure(figures.ablation_figure(curves), folder / "paper_budget_fig8",
                                           formats=("png",), dpi=80)
     return written
+
+
+def _paper_figures(selected: RunResult, name: str, kinetics_name: str, stems: list[Path]) -> list[Path]:
+    """The paper's Figures 6, 7a and 7b of one run, at ``stems``: its fitness kinetics, its best's
+    fitness on the six bodies, and its training vs test bodies."""
+    six = selected.report.only([body for body in SIX if body in selected.report.bodies])
+    drawn = (figures.kinetics_figure(selected.run.generations, f"Fitness kinetics: {kinetics_name}"),
+             figures.per_body_figure(six, f"Fitness per body: {name}"),
+             figures.groups_figure(selected.report, f"Training vs test bodies: {name}"))
+    return [path for figure, stem in zip(drawn, stems) for path in figures.save_figure(figure, stem, formats=("png",), dpi=80)]
 
 
 def _figures(study: Study, folder: Path) -> list[Path]:
@@ -169,13 +172,8 @@ def _figures(study: Study, folder: Path) -> list[Path]:
         written += figures.save_figure(figures.ablation_figure(curves), folder / "fig8_ablation", formats=("png",), dpi=80)
     goal = study.group(study.goal)
     selected = goal.selected
-    written += figures.save_figure(figures.kinetics_figure(selected.run.generations, f"Fitness kinetics: {goal.name}"),
-                                   folder / f"fig6_kinetics_{goal.name}", formats=("png",), dpi=80)
-    six = selected.report.only([body for body in SIX if body in selected.report.bodies])
-    written += figures.save_figure(figures.per_body_figure(six, f"Fitness per body: {goal.name}"),
-                                   folder / f"fig7a_per_body_{goal.name}", formats=("png",), dpi=80)
-    written += figures.save_figure(figures.groups_figure(selected.report, f"Training vs test bodies: {goal.name}"),
-                                   folder / f"fig7b_train_test_{goal.name}", formats=("png",), dpi=80)
+    written += _paper_figures(selected, goal.name, goal.name, [
+        folder / f"{figure}_{goal.name}" for figure in ("fig6_kinetics", "fig7a_per_body", "fig7b_train_test")])
     for group in study.role("shipped") + study.role("baseline"):
         written += figures.save_figure(
             figures.displacement_figure(group.selected.report, f"Forward displacement: {group.label}"),
