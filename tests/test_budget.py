@@ -91,6 +91,7 @@ def test_the_pace_is_the_last_ten_generations_wall_time_and_the_steps_it_simulat
     result.run.best.fitness = SimpleNamespace(repeats=1)
     result.run.best.simulation = SimpleNamespace(steps=6000)
     result.run.best.training_simulation = None
+    result.compute = lambda: (254 * 30 * 4 * 1, 0)  # RunResult.compute: popsize × generations × bodies × repeats
     seconds, speed = pace(result)
     assert seconds == 200.0 and speed == pytest.approx(paper_steps(1) / 200.0)
 

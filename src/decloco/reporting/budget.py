@@ -96,10 +96,8 @@ def pace(result: RunResult) -> tuple[float, float]:
     generations of its log: the pace a projection of the rest of the run reads."""
     wall = np.asarray(result.run.generations.get("wall_seconds", np.full(1, np.nan)), dtype=float)[-PACE_GENERATIONS:]
     seconds = float(np.nanmean(wall)) if np.isfinite(wall).any() else math.nan
-    run = result.run.best.metadata.get("config", {}).get("run", {})
-    per_generation = int(run.get("bodies_per_generation", 0) or 0) or len(result.run.pool)
     simulation = result.run.best.training_simulation or result.run.best.simulation
-    steps = int(run.get("popsize", 0)) * per_generation * result.run.best.fitness.repeats * simulation.steps
+    steps = result.compute()[0] / len(result.run.generations["generation"]) * simulation.steps  # one generation's
     return seconds, steps / seconds if seconds > 0 else math.nan
 
 
@@ -213,7 +211,7 @@ def _kinds_alike(study: Study, group: Group, curves: list[Kinetics], complete: b
     alike = abs(mine - other) <= ALIKE_SHARE * abs(mine)
     seeds = min(len(group.runs), len(scn0.runs))
     return [BudgetClaim(
-        "Figure 8", says, rule, _one_seed(alike, seeds) if seeds == 1 else ("holds" if alike else "does not hold"),
+        "Figure 8", says, rule, _one_seed(alike, seeds),
         f"training fitness {mine:+.3f} against {other:+.3f}; range {np.mean([c.range for c in curves]):.1f} "
         f"against {np.mean([c.range for c in theirs]):.1f}; within {LATE_GAIN_SHARE:.0%} of the best from "
         f"generation {curves[0].settled} against {theirs[0].settled}.")]
