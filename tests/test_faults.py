@@ -70,8 +70,10 @@ def small_disk(tmp_path):
     subprocess.run(["umount", "-l", str(disk)], check=False)
 
 
-def wait_for_checkpoint(run: Path, generation: int, timeout: float = 300.0) -> None:
-    """Return once ``run``'s checkpoint holds ``generation`` or a later one (or after ``timeout`` seconds)."""
+def wait_for_checkpoint(run: Path, generation: int, process: subprocess.Popen | None = None,
+                        timeout: float = 600.0) -> None:
+    """Return once ``run``'s checkpoint holds ``generation`` or a later one; fail the test if ``process``
+    ends first or ``timeout`` seconds pass (a silent timeout would let the test go on mid-generation 1)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         try:
@@ -79,14 +81,17 @@ def wait_for_checkpoint(run: Path, generation: int, timeout: float = 300.0) -> N
                 return
         except Exception:  # not written yet, or being replaced
             pass
+        if process is not None and process.poll() is not None:
+            raise AssertionError(f"the run ended (exit status {process.returncode}) before checkpoint {generation}")
         time.sleep(0.05)
+    raise AssertionError(f"no checkpoint {generation} within {timeout:.0f} s")
 
 
 def kill_at_checkpoint(process: subprocess.Popen, run: Path, generation: int = 1) -> None:
     """Once ``run``'s checkpoint holds ``generation``, kill -9 the process group of ``process`` (started
     with ``start_new_session``: the training and whatever it started) and wait for it."""
     try:
-        wait_for_checkpoint(run, generation)
+        wait_for_checkpoint(run, generation, process)
         os.killpg(process.pid, signal.SIGKILL)
         process.wait(timeout=30)
     finally:
@@ -125,7 +130,7 @@ def test_a_disk_that_fills_mid_run_stops_it_in_one_line_and_it_resumes_exactly(s
     run = small_disk / "run"
     process = subprocess.Popen([*DECLOCO, "train", "--preset", "smoke", "--config", str(config), "--threads", "1",
                                 "--out", str(run)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    wait_for_checkpoint(run, 1)
+    wait_for_checkpoint(run, 1, process)
     filler = fill(small_disk)
     _, stderr = process.communicate(timeout=300)
     lines = stderr.strip().splitlines()
@@ -229,6 +234,18 @@ def _actor_pids() -> list[int]:
     return [int(pid) for pid in found]
 
 
+def _new_actor(before: set[int], process: subprocess.Popen, timeout: float = 120.0) -> int | None:
+    """An evaluation actor that was not running in ``before``, polled for while ``process`` runs: on a
+    loaded machine Ray names its workers late, and an actor left over from an earlier test is not ours."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and process.poll() is None:
+        new = [pid for pid in _actor_pids() if pid not in before]
+        if new:
+            return new[0]
+        time.sleep(0.1)
+    return None
+
+
 @pytest.mark.parametrize("joined", [False, True], ids=["own-cluster", "joined-cluster"])
 def test_a_ray_actor_killed_mid_run_stops_it_in_one_line_and_it_resumes_exactly(tmp_path, smoke3, reference, joined):
     """kill -9 of one evaluation actor during generation 2 (of a run that starts its own local
@@ -252,14 +269,16 @@ def test_a_ray_actor_killed_mid_run_stops_it_in_one_line_and_it_resumes_exactly(
         extra = ["--ray-address", f"127.0.0.1:{port}"]
     try:
         run = tmp_path / "run"
+        before = set(_actor_pids())
         process = subprocess.Popen([*DECLOCO, "train", "--preset", "smoke", "--config", str(config), "--actors", "2",
                                     *extra, "--out", str(run)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                    text=True, env=env)
-        wait_for_checkpoint(run, 1)
+        wait_for_checkpoint(run, 1, process)
         time.sleep(1.0)  # well inside generation 2
-        pids = _actor_pids()
-        assert pids, "no evaluation actor found"
-        os.kill(pids[0], 9)
+        actor = _new_actor(before, process)
+        assert actor is not None, "no evaluation actor of this run found"
+        assert read_checkpoint(run / "checkpoint.pkl").generation == 1, "generation 2 finished before the kill"
+        os.kill(actor, 9)
         _, stderr = process.communicate(timeout=300)
         lines = [line for line in stderr.strip().splitlines() if not RAY_NATIVE_INFO.match(line)]
         assert process.returncode == 1, stderr[-3000:]
