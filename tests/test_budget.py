@@ -86,9 +86,6 @@ def test_a_curve_that_settles_before_generation_100_converges_and_one_that_climb
 def test_the_pace_is_the_last_ten_generations_wall_time_and_the_steps_it_simulated():
     result = _result(np.zeros(30))
     result.run.generations["wall_seconds"] = np.concatenate([np.full(20, 500.0), np.full(10, 200.0)])
-    result.run.pool = ("babya", "insect", "spider", "ant")
-    result.run.best.metadata["config"]["run"]["popsize"] = 254
-    result.run.best.fitness = SimpleNamespace(repeats=1)
     result.run.best.simulation = SimpleNamespace(steps=6000)
     result.run.best.training_simulation = None
     result.compute = lambda: (254 * 30 * 4 * 1, 0)  # RunResult.compute: popsize × generations × bodies × repeats
