@@ -140,6 +140,6 @@ def test_decloco_and_scn0_are_alike_only_when_both_reached_the_budget_and_their_
     for theirs, verdict in ((9.5, "holds (one seed: untested)"), (5.0, "does not hold (one seed: untested)")):
         scn0 = Group("scn0-150", "baseline", "", "", [_result(curve, controller="scn0", training_fitness=theirs)])
         claim = budget_claims(_study(decloco, scn0), decloco)[-1]
-        assert claim.figure == "Figure 8" and claim.verdict == verdict and f"against {theirs:+.3f}" in claim.evidence
+        assert claim.figure == "Figure 8" and claim.verdict == verdict and f"against {theirs:+.3g} (apart by {10.0 - theirs:.3g}, {(10.0 - theirs) / 10.0:.0%} of" in claim.evidence
     unfinished = Group("scn0-150", "baseline", "", "", [_result(curve[:60], controller="scn0", planned=150)])
     assert _verdicts(_study(decloco, unfinished), decloco)[-1] == "not reached yet"

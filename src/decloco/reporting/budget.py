@@ -212,7 +212,8 @@ def _kinds_alike(study: Study, group: Group, curves: list[Kinetics], complete: b
     seeds = min(len(group.runs), len(scn0.runs))
     return [BudgetClaim(
         "Figure 8", says, rule, _one_seed(alike, seeds),
-        f"training fitness {mine:+.3f} against {other:+.3f}; range {np.mean([c.range for c in curves]):.1f} "
+        f"training fitness {mine:+.3g} against {other:+.3g} (apart by {abs(mine - other):.3g}, "
+        f"{abs(mine - other) / abs(mine) if mine else np.inf:.0%} of DecLoco's); range {np.mean([c.range for c in curves]):.1f} "
         f"against {np.mean([c.range for c in theirs]):.1f}; within {LATE_GAIN_SHARE:.0%} of the best from "
         f"generation {curves[0].settled} against {theirs[0].settled}.")]
 
