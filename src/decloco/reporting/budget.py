@@ -208,13 +208,14 @@ def _kinds_alike(study: Study, group: Group, curves: list[Kinetics], complete: b
     if not complete or not all(curve.complete for curve in theirs):
         return [BudgetClaim("Figure 8", says, rule, "not reached yet", "")]
     mine, other = group.selected.training_fitness, scn0.selected.training_fitness
-    alike = abs(mine - other) <= ALIKE_SHARE * abs(mine)
+    gap = abs(mine - other)
+    alike = gap <= ALIKE_SHARE * abs(mine)
     seeds = min(len(group.runs), len(scn0.runs))
     return [BudgetClaim(
         "Figure 8", says, rule, _one_seed(alike, seeds),
-        f"training fitness {mine:+.3g} against {other:+.3g} (apart by {abs(mine - other):.3g}, "
-        f"{abs(mine - other) / abs(mine) if mine else np.inf:.0%} of DecLoco's); range {np.mean([c.range for c in curves]):.1f} "
-        f"against {np.mean([c.range for c in theirs]):.1f}; within {LATE_GAIN_SHARE:.0%} of the best from "
+        f"training fitness {mine:+.3g} against {other:+.3g} (apart by {gap:.3g}, "
+        f"{gap / abs(mine) if mine else np.inf:.0%} of DecLoco's); "
+        f"range {np.mean([c.range for c in curves]):.1f} against {np.mean([c.range for c in theirs]):.1f}; within {LATE_GAIN_SHARE:.0%} of the best from "
         f"generation {curves[0].settled} against {theirs[0].settled}.")]
 
 
