@@ -215,7 +215,8 @@ def _kinds_alike(study: Study, group: Group, curves: list[Kinetics], complete: b
         "Figure 8", says, rule, _one_seed(alike, seeds),
         f"training fitness {mine:+.3g} against {other:+.3g} (apart by {gap:.3g}, "
         f"{gap / abs(mine) if mine else np.inf:.0%} of DecLoco's); "
-        f"range {np.mean([c.range for c in curves]):.1f} against {np.mean([c.range for c in theirs]):.1f}; within {LATE_GAIN_SHARE:.0%} of the best from "
+        f"range {np.mean([c.range for c in curves]):.1f} against {np.mean([c.range for c in theirs]):.1f}; "
+        f"within {LATE_GAIN_SHARE:.0%} of the best from "
         f"generation {curves[0].settled} against {theirs[0].settled}.")]
 
 
