@@ -194,7 +194,11 @@ def budget_claims(study: Study, group: Group) -> list[BudgetClaim]:
 
 
 def _kinds_alike(study: Study, group: Group, curves: list[Kinetics], complete: bool) -> list[BudgetClaim]:
-    """Figure 8: DecLoco against SCN-0 (and MLP-4) at the same budget, where the manifest has them."""
+    """Figure 8: DecLoco against SCN-0 (and MLP-4) at the same budget, where the manifest has them.
+    Decided in DecLoco's section only: an ablation's own group is what DecLoco is compared with."""
+    kind = CONTROLLERS.get(group.runs[0].run.controller_name)
+    if kind is not None and kind.ablates:
+        return []
     others = {CONTROLLERS[g.runs[0].run.controller_name].ablates: g for g in budget_groups(study)
               if g is not group and g.runs[0].run.controller_name in CONTROLLERS}
     scn0 = others.get("neighbours")
