@@ -140,7 +140,8 @@ def test_decloco_and_scn0_are_alike_only_when_both_reached_the_budget_and_their_
     for theirs, verdict in ((9.5, "holds (one seed: untested)"), (5.0, "does not hold (one seed: untested)")):
         scn0 = Group("scn0-150", "baseline", "", "", [_result(curve, controller="scn0", training_fitness=theirs)])
         claim = budget_claims(_study(decloco, scn0), decloco)[-1]
-        assert claim.figure == "Figure 8" and claim.verdict == verdict and f"against {theirs:+.3g} (apart by {10.0 - theirs:.3g}, {(10.0 - theirs) / 10.0:.0%} of" in claim.evidence
+        assert claim.figure == "Figure 8" and claim.verdict == verdict
+        assert f"against {theirs:+.3g} (apart by {10.0 - theirs:.3g}, {(10.0 - theirs) / 10.0:.0%} of" in claim.evidence
         # SCN-0's own section does not compare it with itself: the comparison is DecLoco's
         assert "Figure 8" not in [c.figure for c in budget_claims(_study(decloco, scn0), scn0)]
     unfinished = Group("scn0-150", "baseline", "", "", [_result(curve[:60], controller="scn0", planned=150)])
