@@ -102,6 +102,15 @@ class Controller:
         """(joint targets (E x hinges), next state) at control step ``t``."""
         raise NotImplementedError
 
+    turns_frame: ClassVar[bool] = False  # ``turned`` is defined: the kind reads poses in a frame it can turn
+
+    def turned(self, params: np.ndarray, angle: np.ndarray) -> np.ndarray:
+        """(E x num_params) the parameters of the same controller reading the body in a frame turned
+        by ``angle`` (E,) rad about the vertical: given the world's readings, they compute what
+        ``params`` compute given that frame's. Exact at angle 0. A body-level parameter of
+        adaptation (``controllers.adaptation``); a kind that reads no frame it can turn says so."""
+        raise UserError(f"{self.name} reads no frame that adaptation can turn")
+
 
 def _consecutive(*parts: tuple[str, int]) -> dict[str, slice]:
     slices, start = {}, 0
@@ -120,6 +129,25 @@ def gathered(per_hinge, indices):
     """(E x H x k·F): for each hinge, the F features of the k hinges ``indices`` (H x k) names."""
     episodes, hinges = per_hinge.shape[:2]
     return per_hinge[:, indices].reshape(episodes, hinges, -1)
+
+
+def turned_vectors(vectors: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """(E x ... x 3) weights w of 3-vectors v read in the core's (or the world's) frame, as
+    weights of v read in a frame turned by ``angle`` (E,) about z: w'·v = w·(R(angle)ᵀ v)."""
+    c, s = (f(angle).reshape(-1, *[1] * (vectors.ndim - 2)) for f in (np.cos, np.sin))
+    x, y = vectors[..., 0], vectors[..., 1]
+    return np.stack([c * x - s * y, s * x + c * y, vectors[..., 2]], axis=-1)
+
+
+def turned_pose_weights(weights: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """(E x ... x 7) weights of hinge states [position, quaternion x y z w] (``STATE_SIZE``), as
+    weights of the states read in a frame turned by ``angle`` (E,) about z: the position turns as
+    in ``turned_vectors``, the orientation q is read as r⁻¹ ⊗ q with r the turn (linear in q)."""
+    half = angle.reshape(-1, *[1] * (weights.ndim - 2)) / 2.0
+    hz, hw = -np.sin(half), np.cos(half)  # r⁻¹ = (0, 0, -sin(α/2), cos(α/2))
+    qx, qy, qz, qw = (weights[..., 3 + k] for k in range(4))
+    quaternion = np.stack([hw * qx + hz * qy, hw * qy - hz * qx, hw * qz - hz * qw, hw * qw + hz * qz], axis=-1)
+    return np.concatenate([turned_vectors(weights[..., :3], angle), quaternion], axis=-1)
 
 
 def fourier_term(parts: dict[str, np.ndarray], num_controls: int) -> np.ndarray:
@@ -149,6 +177,16 @@ class SCN(Controller):
         raw = (x @ prepared["w"])[..., 0] + prepared["b"] + prepared["fourier"][:, t : t + 1]
         return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
 
+    turns_frame: ClassVar[bool] = True
+
+    def turned(self, params, angle):
+        """The read-out's weights of every input state (its own and its neighbours') turned."""
+        params = np.array(params, dtype=np.float64)
+        part = self.parameter_slices()["w"]
+        w = params[:, part].reshape(len(params), -1, STATE_SIZE)
+        params[:, part] = turned_pose_weights(w, np.asarray(angle, dtype=np.float64)).reshape(len(params), -1)
+        return params
+
 
 @dataclass(frozen=True)
 class MLP4(Controller):
@@ -173,6 +211,16 @@ class MLP4(Controller):
         hidden = xp.tanh(x @ prepared["W1"] + prepared["b1"])
         raw = xp.tanh((hidden @ prepared["w2"])[..., 0] + prepared["b2"]) * HINGE_RANGE
         return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
+
+    turns_frame: ClassVar[bool] = True
+
+    def turned(self, params, angle):
+        """Every hidden unit's weights of every input state turned (W1 is row-major, hidden x inputs)."""
+        params = np.array(params, dtype=np.float64)
+        part = self.parameter_slices()["W1"]
+        W1 = params[:, part].reshape(len(params), self.hidden, -1, STATE_SIZE)
+        params[:, part] = turned_pose_weights(W1, np.asarray(angle, dtype=np.float64)).reshape(len(params), -1)
+        return params
 
 
 # --- beyond the paper: controllers that know their body (docs/controllers.md) ----------------
@@ -213,6 +261,16 @@ class WaveSCN(SCN):
         x = gathered(observation.hinges, prepared["inputs"])
         raw = (x @ prepared["w"])[..., 0] + prepared["b"] + prepared["fourier"][:, t]
         return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
+
+    def turned(self, params, angle):
+        """The SCN's read-out turned, and the rest positions the wave and the gain read (k_i, m_i)."""
+        params = super().turned(params, angle)
+        angle = np.asarray(angle, dtype=np.float64)
+        for name in ("wave", "gain"):
+            part = self.parameter_slices()[name]
+            vectors = params[:, part].reshape(len(params), self.sinusoids, 3)
+            params[:, part] = turned_vectors(vectors, angle).reshape(len(params), -1)
+        return params
 
 
 GLOBAL_SIZE = 8  # the core's velocity in its heading frame (3), angular velocity (3), cos and sin of its heading
@@ -261,6 +319,11 @@ class GlobalSCN(SCN):
     def prepare(self, params, layout, num_controls):
         prepared, state = super().prepare(params, layout, num_controls)
         return {**prepared, "u": self.split(params)["u"][:, :, None].copy()}, state
+
+    # It reads every pose in the core's heading frame, which turns with the body: adaptation has
+    # no world frame of it to turn.
+    turns_frame: ClassVar[bool] = False
+    turned = Controller.turned
 
     def targets(self, prepared, state, observation, t, xp=np):
         local, broadcast = in_heading_frame(observation, xp)

@@ -9,11 +9,12 @@ are in its key all the same.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from decloco.bodies.geometry import HINGE_RANGE
-from decloco.controllers.networks import POSITION_SCALE, WaveSCN, gathered, heading
+from decloco.controllers.networks import POSITION_SCALE, Controller, WaveSCN, gathered, heading
 
 
 @dataclass(frozen=True)
@@ -53,3 +54,8 @@ class SteerSCN(WaveSCN):
         raw = ((x @ prepared["w"])[..., 0] + prepared["b"] + prepared["fourier"][:, t]
                + sin[:, None] * prepared["steering"][:, t])
         return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
+
+    # Its steering term reads the lateral rest position alone, which no change of its
+    # parameters can read in a turned frame: adaptation turns no frame of it.
+    turns_frame: ClassVar[bool] = False
+    turned = Controller.turned
