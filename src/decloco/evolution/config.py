@@ -18,6 +18,9 @@ Sections::
     [judge]       integrator, timestep, backend: the physics that measures the centre and
                   selects best.json, and that evaluation and reports use for the run's models
                   (empty / 0: the training's own). Search may use cheaper physics; RK4 judges.
+    [adapt]       source, space, start: a search that starts from a trained controller
+                  (``decloco adapt``, docs/adaptation.md) rather than from ``[optimizer]``'s
+                  initial bounds; absent (and left out of config.toml) for a search from scratch.
 """
 
 from __future__ import annotations
@@ -30,10 +33,13 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from decloco.bodies import Body, body_set, standard_names
-from decloco.bodies.sets import KEYWORDS as SET_KEYWORDS
+from decloco.bodies.sets import GENERATED_BODY, KEYWORDS as SET_KEYWORDS
 from decloco.bodies.mjcf import INTEGRATORS
 from decloco.controllers import Controller, controller_kind, controller_names, make_controller
+from decloco.controllers.adaptation import SPACES, SearchSpace, search_space
 from decloco.errors import UserError
 from decloco.fitness import FitnessConfig
 from decloco.limits import (MAX_CANDIDATES, MAX_GENERATIONS, MAX_HIDDEN, MAX_NEIGHBOURS, MAX_PERTURBATION,
@@ -46,7 +52,7 @@ from decloco.userfiles import read_user_text
 # The presets are the TOML files of decloco/presets/: a new one is one file. The paper's first.
 PRESETS = tuple(sorted((entry.name[:-5] for entry in resources.files("decloco.presets").iterdir()
                         if entry.name.endswith(".toml")), key=lambda name: (name != "paper", name)))
-SECTIONS = ("run", "simulation", "fitness", "optimizer", "judge")
+SECTIONS = ("run", "simulation", "fitness", "optimizer", "judge", "adapt")
 RANKINGS = ("centered", "linear", "nes", "normalized", "raw")  # evotorch.tools.ranking.rankers
 ALGORITHMS = ("pgpe", "snes", "cmaes")
 # [run] log: the experiment trackers decloco.trackers.TRACKERS implements (one class each; a test
@@ -105,6 +111,23 @@ class JudgeConfig:
 
 
 @dataclass(frozen=True)
+class AdaptConfig:
+    """A search that starts from a trained controller (``decloco adapt``): ``start`` its
+    parameters (empty: a search from scratch, the kind's usual initial distribution), ``space``
+    what is searched around them (``controllers.adaptation.SPACES``: every parameter, or a few
+    body-level ones), ``source`` where they came from, in words (a model's name, a file, a run).
+    The search samples offsets around the start at ``[optimizer] radius_init``."""
+
+    source: str = ""
+    space: str = "all"
+    start: tuple[float, ...] = ()
+
+    @property
+    def adapting(self) -> bool:
+        return bool(self.start)
+
+
+@dataclass(frozen=True)
 class Config:
     """Every setting of a run; ``as_dict`` gives the sections as plain TOML/JSON values."""
 
@@ -113,6 +136,7 @@ class Config:
     fitness: FitnessConfig = field(default_factory=FitnessConfig)
     optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
     judge: JudgeConfig = field(default_factory=JudgeConfig)
+    adapt: AdaptConfig = field(default_factory=AdaptConfig)
 
     @property
     def judge_simulation(self) -> SimulationConfig:
@@ -125,6 +149,10 @@ class Config:
         result = {name: asdict(getattr(self, name)) for name in SECTIONS}
         result["run"]["bodies"] = list(self.run.bodies)
         result["run"]["log"] = list(self.run.log)
+        if self.adapt.adapting:
+            result["adapt"]["start"] = list(self.adapt.start)
+        else:  # a search from scratch: its config reads as it did before adaptation existed
+            del result["adapt"]
         return result
 
     def controller(self) -> Controller:
@@ -132,6 +160,12 @@ class Config:
         fixed = controller_kind(run.controller).fixed_neighbours is not None
         return make_controller(run.controller, neighbours=None if fixed else run.neighbours,
                                sinusoids=run.sinusoids, hidden=run.hidden)
+
+    def search_space(self) -> SearchSpace | None:
+        """What the search samples offsets in, around ``[adapt] start`` (None: from scratch)."""
+        if not self.adapt.adapting:
+            return None
+        return search_space(self.adapt.space, self.controller(), np.asarray(self.adapt.start, dtype=np.float64))
 
     def bodies(self) -> list[Body]:
         """The training bodies: ``[run] bodies`` as a body set (names, files, folders,
@@ -143,7 +177,7 @@ class Config:
 
 
 _SECTION_TYPES = {"run": RunConfig, "simulation": SimulationConfig, "fitness": FitnessConfig, "optimizer": OptimizerConfig,
-                  "judge": JudgeConfig}
+                  "judge": JudgeConfig, "adapt": AdaptConfig}
 # Settings that are whole counts, and the least value each may take.
 _COUNTS = {
     ("run", "neighbours"): 0, ("run", "sinusoids"): 1, ("run", "hidden"): 1, ("run", "generations"): 1,
@@ -231,6 +265,9 @@ def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool
                 raise UserError(f"{source}: unknown setting [{section}] {key} (known: {', '.join(known)})")
         checked = {}
         for key, value in values.items():
+            if (section, key) == ("adapt", "start"):
+                checked[key] = _checked_numbers(section, key, value)
+                continue
             checked[key] = _checked_value(section, key, value, type(getattr(kind(), key)))
         sections[section] = checked
 
@@ -266,6 +303,7 @@ def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool
         fitness=fitness,
         optimizer=OptimizerConfig(**sections["optimizer"]),
         judge=JudgeConfig(**sections["judge"]),
+        adapt=AdaptConfig(**sections["adapt"]),
     )
     optimizer = config.optimizer
     if optimizer.ranking not in RANKINGS:
@@ -311,6 +349,14 @@ def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool
     if judge.timestep:
         check_episode(config.simulation.seconds, config.simulation.control_period, "[judge] timestep",
                       timestep=judge.timestep)
+    adapt = config.adapt
+    if adapt.space not in SPACES:
+        raise UserError(f"[adapt] space: unknown search space {adapt.space!r} (known: {', '.join(SPACES)})")
+    if adapt.adapting:
+        try:
+            config.search_space()  # the start fits the controller, and the kind has that space
+        except UserError as error:
+            raise UserError(f"[adapt] start: {error}") from None
     simulation = config.simulation
     check_episode(simulation.seconds, simulation.control_period, "[simulation] seconds", timestep=simulation.timestep)
     if config.fitness.repeats > 1 and config.simulation.perturbation == 0:
@@ -367,6 +413,14 @@ def _checked_value(section: str, key: str, value: Any, kind: type) -> Any:
     raise TypeError(f"no check for {where} of type {kind}")  # a new field without a check: our bug
 
 
+def _checked_numbers(section: str, key: str, value: Any) -> tuple[float, ...]:
+    where = f"[{section}] {key}"
+    if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                              and math.isfinite(v) for v in value):
+        raise UserError(f"{where} must be a list of finite numbers")
+    return tuple(float(v) for v in value)
+
+
 def _checked_bodies(names: tuple[str, ...]) -> tuple[str, ...]:
     """The entries of ``[run] bodies``, each a body-set token, checked by resolving them all;
     files and folders are recorded by absolute path, so a resumed run finds them from anywhere."""
@@ -382,7 +436,7 @@ def _checked_bodies(names: tuple[str, ...]) -> tuple[str, ...]:
 
 def _is_set_token(name: str) -> bool:
     return (name in standard_names() or name in SET_KEYWORDS or name.startswith("-")
-            or name.startswith("generated:"))
+            or name.startswith("generated:") or (GENERATED_BODY.fullmatch(name) is not None and not Path(name).exists()))
 
 
 def dumps_toml(data: dict[str, dict[str, Any]]) -> str:

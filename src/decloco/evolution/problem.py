@@ -33,6 +33,7 @@ from evotorch import Problem, SolutionBatch
 
 from decloco.bodies import Body, build_model
 from decloco.controllers import Controller
+from decloco.controllers.adaptation import SearchSpace
 from decloco.fitness import FitnessConfig, evaluate
 from decloco.simulation import EpisodeEngine, SimulationConfig, default_threads, make_engine
 from decloco.simulation.perturbation import episode_perturbations
@@ -55,12 +56,15 @@ class LocomotionProblem(Problem):
     bodies: the pool; slots: bodies per generation (default: the whole pool, every generation).
     threads: simulation threads of the engine that evaluates; 0 means every core of the machine
     it runs on, shared among the ``num_actors`` actors (each gets max(1, cores // num_actors)).
+    space: with ``decloco adapt``, the solutions are offsets in this space around a trained
+    controller (``controllers.adaptation``), expanded to the controller's parameters here.
     """
 
     def __init__(self, *, controller: Controller, bodies: Sequence[Body], simulation: SimulationConfig,
                  fitness: FitnessConfig, initial_bounds: tuple[float, float], seed: int, threads: int = 0,
-                 num_actors: int = 0, slots: int | None = None):
+                 num_actors: int = 0, slots: int | None = None, space: SearchSpace | None = None):
         self.controller = controller
+        self.space = space
         self.bodies = list(bodies)
         self.slots = len(self.bodies) if slots is None else int(slots)
         self.plan = GenerationPlan(tuple(body.name for body in self.bodies[: self.slots]))
@@ -70,7 +74,7 @@ class LocomotionProblem(Problem):
         self._engine: EpisodeEngine | None = None
         super().__init__(
             "max",
-            solution_length=controller.num_params,
+            solution_length=controller.num_params if space is None else space.size,
             initial_bounds=initial_bounds,
             dtype=torch.float64,  # the engine computes in float64: evaluate exactly what is stored
             device="cpu",
@@ -125,8 +129,13 @@ class LocomotionProblem(Problem):
             self._engine.close()
             self._engine = None
 
+    def parameters(self, values: np.ndarray) -> np.ndarray:
+        """(N x num_params) the controller's parameters of solutions (N x solution_length)."""
+        values = np.asarray(values, dtype=np.float64)
+        return values if self.space is None else self.space.expand(values)
+
     def _evaluate_batch(self, batch: SolutionBatch) -> None:
-        params = batch.values.detach().cpu().numpy().astype(np.float64, copy=False)
+        params = self.parameters(batch.values.detach().cpu().numpy().astype(np.float64, copy=False))
         engine, plan, repeats = self.engine(), self.plan, self.fitness_config.repeats
         options = {}
         if plan.perturbation_key is not None:

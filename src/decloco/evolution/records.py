@@ -64,7 +64,7 @@ class Selection:
 
     generation: int
     candidates: list[Solution]
-    labels: list[str]  # "centre" or "sample of generation g"
+    labels: list[str]  # "centre", "sample of generation g", or an adaptation's "start"
     measure: PerturbedMeasure
     best_sample: Solution
 

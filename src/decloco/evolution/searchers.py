@@ -2,7 +2,8 @@
 and CMA-ES (``[optimizer] algorithm``), with what a checkpoint needs to continue each exactly.
 
 Every algorithm starts from a centre drawn uniformly in (init_low, init_high) by the problem's
-generator, and from a spread of ``radius_init`` (the norm of the standard-deviation vector, as
+generator (an adaptation, whose solutions are offsets around a trained controller, from 0),
+and from a spread of ``radius_init`` (the norm of the standard-deviation vector, as
 PGPE's radius): SNES takes it as its radius, CMA-ES as σ0 = radius_init / √d. The PGPE
 settings (ClipUp's max_speed and momentum, center_learning_rate, stdev_learning_rate, ranking,
 symmetric) are PGPE's only; SNES and CMA-ES use EvoTorch's defaults for their learning rates
@@ -32,9 +33,10 @@ _CMAES_STATE = {"cmaes_m": "m", "cmaes_sigma": "sigma", "cmaes_C": "C", "cmaes_A
 
 def make_searcher(problem: Problem, config: Config) -> SearchAlgorithm:
     optimizer, popsize = config.optimizer, config.run.popsize
+    start = {"center_init": torch.zeros(problem.solution_length, dtype=torch.float64)} if config.adapt.adapting else {}
     if optimizer.algorithm == "pgpe":
         return PGPE(
-            problem,
+            problem, **start,
             popsize=popsize,
             radius_init=optimizer.radius_init,
             center_learning_rate=optimizer.center_learning_rate,
@@ -45,9 +47,10 @@ def make_searcher(problem: Problem, config: Config) -> SearchAlgorithm:
             symmetric=optimizer.symmetric,
         )
     if optimizer.algorithm == "snes":
-        return SNES(problem, popsize=popsize, radius_init=optimizer.radius_init)
+        return SNES(problem, popsize=popsize, radius_init=optimizer.radius_init, **start)
     if optimizer.algorithm == "cmaes":
-        return CMAES(problem, popsize=popsize, stdev_init=optimizer.radius_init / math.sqrt(problem.solution_length))
+        return CMAES(problem, popsize=popsize, stdev_init=optimizer.radius_init / math.sqrt(problem.solution_length),
+                     **start)
     raise ValueError(f"unknown algorithm {optimizer.algorithm!r}")  # config_from_dict refuses it first
 
 

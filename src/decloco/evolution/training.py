@@ -76,7 +76,7 @@ class Training:
             controller=config.controller(), bodies=bodies, slots=schedule.slots, simulation=config.simulation,
             fitness=config.fitness, initial_bounds=(config.optimizer.init_low, config.optimizer.init_high),
             seed=seed, threads=run.threads if threads is None else threads,
-            num_actors=run.actors if actors is None else actors,
+            num_actors=run.actors if actors is None else actors, space=config.search_space(),
         )
         searcher = make_searcher(problem, config)
         if problem.num_actors >= 2:
@@ -126,7 +126,8 @@ class Training:
         fitness, data = evals[:, 0], evals[:, 1:]
         index = int(np.argmax(fitness))
         values = self.searcher.population.access_values(keep_evals=True)
-        best = Solution(self.generation, float(fitness[index]), values[index].detach().cpu().numpy().copy(),
+        best = Solution(self.generation, float(fitness[index]),
+                        self.problem.parameters(values[index].detach().cpu().numpy()[None])[0].copy(),
                         self._terms(data[index]))
         new_best = None
         if self.best is None or best.fitness > self.best.fitness:
@@ -148,8 +149,12 @@ class Training:
             floor_episodes=int(diverged.sum()),
             physics_steps=len(fitness) * len(self.plan.bodies) * self.config.fitness.repeats * self.config.simulation.steps,
             bodies=self.plan.bodies,
-            center=center(self.searcher),
+            center=self.center(),
         )
+
+    def center(self) -> np.ndarray:
+        """The search distribution's centre as the controller's parameters (num_params,)."""
+        return self.problem.parameters(center(self.searcher)[None])[0]
 
     def _keep_top(self, sample: Solution) -> None:
         """Keep the [run] candidates − 1 best generation-bests (earlier first among equals)."""
@@ -195,9 +200,13 @@ class Training:
         return measured_bodies(self.schedule.pool, self.config.run.seed)
 
     def select(self) -> Selection:
-        """Measure the centre and the best samples seen; the best perturbed training fitness wins."""
-        candidates = [Solution(self.generation, math.nan, center(self.searcher), {}), *self.top_samples]
+        """Measure the centre and the best samples seen (and an adaptation's start); the best
+        perturbed training fitness wins."""
+        candidates = [Solution(self.generation, math.nan, self.center(), {}), *self.top_samples]
         labels = ["centre"] + [f"sample of generation {solution.generation}" for solution in self.top_samples]
+        if self.problem.space is not None:  # an adaptation never hands back less than its start
+            candidates.append(Solution(0, math.nan, self.problem.parameters(np.zeros((1, self.problem.space.size)))[0], {}))
+            labels.append("start")
         measure = self.measure(np.stack([candidate.params for candidate in candidates]))
         return Selection(self.generation, candidates, labels, measure, self.best)
 
