@@ -25,12 +25,13 @@ from decloco.cli.render import render
 from decloco.cli.train import train_command
 from decloco.errors import UserError
 from decloco.evolution.config import PRESETS
+from decloco.models import shipped_path
 from decloco.reporting.runs import load_solution
 
 UNSEEN_BODY = "gecko"  # a test body: the demo, quick, study and paper presets never train on it
 SIX = ("babya", "insect", "spider", "ant", "babyb", "gecko")  # the paper's training and test bodies
 WALKS_M = 0.25  # a body "walks" in the closing line when its median dx reaches this
-SHIPPED = Path(__file__).resolve().parents[3] / "models" / "decloco.json"  # in a clone of the repository
+SHIPPED = shipped_path("decloco")  # in the package: an installed decloco has it too
 
 
 def register(cli: click.Group) -> None:
@@ -86,8 +87,6 @@ def beside_the_shipped_model(report, threads: int | None) -> str:
     line = (f"\nBeside the shipped model, median dx over {report.repeats} micro-perturbed episodes on "
             f"{report.simulation.physics}: this run " + ", ".join(f"{name} {dx:+.2f}" for name, dx in zip(six, ours))
             + f" m ({sum(dx >= WALKS_M for dx in ours)} of {len(six)} at {WALKS_M:g} m)")
-    if not SHIPPED.is_file():
-        return line + "; models/decloco.json is in the repository, not here, to compare with"
     shipped = measure(SHIPPED, ",".join(six), repeats=report.repeats, seed=report.seed, threads=threads,
                       simulation=report.simulation)
     theirs = [float(shipped.bodies[name].median("displacement_x")[0]) for name in six]

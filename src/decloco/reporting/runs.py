@@ -26,6 +26,7 @@ from decloco.errors import UserError
 from decloco.evolution.config import config_from_dict, read_toml
 from decloco.evolution.rundir import BEST_FILE, CONFIG_FILE, CSV_FILE, DRAWN_COLUMN, SUMMARY_COLUMNS
 from decloco.fitness import FitnessConfig
+from decloco.models import shipped_names, shipped_path
 from decloco.simulation import SimulationConfig
 from decloco.userfiles import read_user_text
 
@@ -109,15 +110,19 @@ class Run:
 
 
 def load_solution(path: str | Path) -> SavedSolution:
-    """The best solution of a run directory (its best.json) or of a params file."""
+    """The best solution of a run directory (its best.json), of a params file, or of a shipped
+    model named as such (``generalist``: ``decloco.models``) where no such path exists."""
     path = Path(path)
+    if not path.exists() and not path.is_symlink() and shipped_path(str(path)) is not None:
+        path = shipped_path(str(path))
     if path.is_dir():
         best = path / BEST_FILE
         if not best.is_file():
             raise UserError(f"{path}: not a run directory (no {BEST_FILE})")
         return _read_solution(best, run_dir=path)
     if not path.exists():
-        raise UserError(f"{path}: no such run directory or params file")
+        raise UserError(f"{path}: no such run directory or params file, nor a shipped model "
+                        f"(shipped: {', '.join(shipped_names())})")
     return _read_solution(path, run_dir=None)
 
 
