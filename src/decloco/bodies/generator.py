@@ -68,6 +68,12 @@ def generate_bodies(count: int, seed: int, *, min_hinges: int = 4, max_hinges: i
     ]
 
 
+def generated_body(seed: int, index: int) -> Body:
+    """Body ``index`` of ``seed`` (``gen-SEED-INDEX``), as ``generate_bodies(index + 1, seed)`` ends."""
+    check_limits(index + 1, seed, min_hinges=4, max_hinges=12, min_modules=_default_min_modules(20), max_modules=20)
+    return _draw(seed, index, min_hinges=4, max_hinges=12, min_modules=_default_min_modules(20), max_modules=20)
+
+
 def _default_min_modules(max_modules: int) -> int:
     """The fewest modules when not given: as many as the smallest standard body, within the max."""
     return min(STANDARD_MIN_MODULES, max_modules)

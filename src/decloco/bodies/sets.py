@@ -6,6 +6,7 @@ A set is comma-separated tokens, expanded in order:
   babya, insect, spider, ant where there is no run); ``test``: babyb, gecko; ``others``: the
   16 standard bodies in neither of the paper's sets; ``all``: train, test, then every standard body;
 - ``generated:N:S``: exactly the N bodies ``decloco bodies generate --count N --seed S`` writes;
+- ``gen-S-IIII``: one of them by its name, body IIII of seed S (``gen-9-0003``);
 - a folder: every ``.json``/``.toml`` body file in it, by file name;
 - a standard body's name or a body file;
 - ``-NAME``: leave out the body called NAME (of what came before it).
@@ -21,11 +22,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from decloco.bodies.files import resolve_body
-from decloco.bodies.generator import MAX_COUNT, generate_bodies
+from decloco.bodies.generator import MAX_COUNT, generate_bodies, generated_body
 from decloco.bodies.standard import TEST_BODIES, TRAIN_BODIES, standard_body, standard_names
 from decloco.bodies.tree import Body, BodyError
 
 GENERATED = re.compile(r"generated:(\d+):(\d+)")
+GENERATED_BODY = re.compile(r"gen-(\d+)-(\d{4})")  # generator.body_name: gen-SEED-INDEX
 KEYWORDS = ("standard", "train", "test", "others", "all")
 
 
@@ -91,6 +93,9 @@ def _expand(token: str, training: Sequence[str]) -> list[Body]:
             raise BodyError(f"{token!r}: a generated set is generated:N:S, N bodies (1..{MAX_COUNT}) of seed S")
         return generate_bodies(int(match[1]), int(match[2]))
     path = Path(token)
+    named = GENERATED_BODY.fullmatch(token)
+    if named is not None and not path.exists():
+        return [generated_body(int(named[1]), int(named[2]))]
     if path.is_dir():
         files = sorted(p for p in path.iterdir() if p.suffix.lower() in (".json", ".toml") and p.is_file())
         if not files:
