@@ -50,6 +50,7 @@ nav:
       - Video: video.md
   - Training:
       - Training: training.md
+      - Adapting to a new body: adaptation.md
       - The run directory: run-directory.md
       - Experiment trackers: trackers.md
       - GPU backend: gpu.md

@@ -1,7 +1,7 @@
 """DecLoco: one decentralised per-joint controller that makes many modular robot bodies walk.
 
 The Python API (docs/python-api.md): ``decloco.bodies(...)``, ``decloco.train(...)``,
-``decloco.resume(...)``, ``decloco.load(...)``, ``decloco.evaluate(...)``. They load on first
+``decloco.resume(...)``, ``decloco.adapt(...)``, ``decloco.load(...)``, ``decloco.evaluate(...)``. They load on first
 use, so ``import decloco`` starts quickly.
 """
 
@@ -11,7 +11,7 @@ import importlib
 
 __version__ = "0.1.0"
 
-_API = ("train", "resume", "evaluate", "load")
+_API = ("train", "resume", "adapt", "evaluate", "load")
 _MODULES = ("bodies",)  # subpackages reached as attributes (decloco.bodies is callable)
 
 
@@ -29,4 +29,4 @@ def __dir__() -> list[str]:
     return sorted([*globals(), *_API, *_MODULES, "UserError"])
 
 
-__all__ = ["UserError", "bodies", "evaluate", "load", "resume", "train"]
+__all__ = ["UserError", "adapt", "bodies", "evaluate", "load", "resume", "train"]

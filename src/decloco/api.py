@@ -4,6 +4,7 @@
 
     decloco.bodies("train,generated:10:1")            # [Body, ...]: any body set, as --bodies takes it
     run = decloco.train("runs/mine", preset="smoke", controller="wave", generations=2)   # a Run
+    run = decloco.adapt("generalist", "my-body.json", "runs/my-body")   # a shared start, searched on a new body
     model = decloco.load("models/decloco.json")       # a run directory -> Run, a params file -> SavedSolution
     report = decloco.evaluate(model, "babyb,gecko", repeats=8)   # a Report, as decloco evaluate prints it
     report.bodies["gecko"].median("displacement_x")    # (solutions,): metres along x
@@ -86,6 +87,81 @@ def resume(path: str | Path, *, generations: int | None = None, threads: int | N
     trackers = make_trackers(recorded_trackers(path))
     resume_training(path, generations=generations, threads=threads, actors=actors, ray_address=ray_address,
                     observers=_observers((*trackers, *observers), progress))
+    return load_run(path)
+
+
+def adaptation_config(source: Source, bodies: str | Sequence[str], *, space: str | None = None,
+                      radius: float | None = None, generations: int | None = None, popsize: int | None = None,
+                      seed: int | None = None, threads: int | None = None, log: Sequence[str] = (),
+                      sections: dict[str, dict] | None = None) -> Config:
+    """The checked Config of ``decloco adapt``: the ``adapt`` preset's search on ``bodies`` (a body
+    set: names, files, ``gen-S-IIII``), starting from ``source`` (a run directory, a params file,
+    a shipped model's name such as ``generalist``, a ``Run`` or a ``SavedSolution``), in the space
+    ``space`` (``controllers.adaptation.SPACES``, default ``DEFAULT_SPACE``) at ``radius`` (default
+    that space's ``DEFAULT_RADIUS``). Every value is checked as the command line checks it."""
+    from decloco.controllers.adaptation import DEFAULT_RADIUS, DEFAULT_SPACE, SPACES
+
+    if isinstance(source, Run):
+        solution, words = source.best, str(source.path)
+    elif isinstance(source, SavedSolution):
+        solution, words = source, str(source.path)
+    else:
+        solution, words = load_solution(source), str(source)
+    space = DEFAULT_SPACE if space is None else space
+    if space not in SPACES:
+        raise UserError(f"unknown search space {space!r} (known: {', '.join(SPACES)})")
+    radius = DEFAULT_RADIUS[space] if radius is None else radius
+    if isinstance(radius, bool) or not isinstance(radius, (int, float)) or not radius > 0 or not np.isfinite(radius):
+        raise UserError(f"the radius must be a positive number, got {radius!r}")
+    controller = solution.controller
+    if isinstance(bodies, str):
+        bodies = [name.strip() for name in bodies.split(",") if name.strip()]
+    run = {"controller": controller.name, **controller.sizes(), "bodies": list(bodies)}
+    for key, value in (("generations", generations), ("popsize", popsize), ("seed", seed), ("threads", threads)):
+        if value is not None:
+            run[key] = value
+    if log:
+        run["log"] = list(log)
+    overrides = {section: dict(values) for section, values in (sections or {}).items()}
+    overrides["run"] = {**overrides.get("run", {}), **run}
+    overrides["optimizer"] = {**overrides.get("optimizer", {}), "radius_init": float(radius)}
+    overrides["adapt"] = {"source": words, "space": space, "start": solution.params.tolist()}
+    config = load_config(preset="adapt", overrides=overrides)
+    _check_drives(config, words)
+    return config
+
+
+def _check_drives(config: Config, source: str) -> None:
+    """The start prepared on every body once (what the engine does first), so that a start that
+    cannot drive a body is one line before anything is written."""
+    from decloco.bodies import build_model, hinge_layout
+
+    controller, start = config.controller(), np.asarray(config.adapt.start, dtype=np.float64)[None]
+    for body in config.bodies():
+        try:
+            layout = hinge_layout(build_model(body, **config.simulation.model_options()))
+            controller.prepare(start, layout, config.simulation.num_controls)
+        except UserError as error:
+            raise UserError(f"{source} ({controller.name}) cannot drive {body.name}: {error}") from None
+        except (ValueError, IndexError) as error:
+            raise UserError(f"{source} ({controller.name}) cannot drive {body.name} "
+                            f"({type(error).__name__}: {error})") from None
+
+
+def adapt(source: Source, bodies: str | Sequence[str], out: str | Path, *, space: str | None = None,
+          radius: float | None = None, generations: int | None = None, popsize: int | None = None,
+          seed: int | None = None, threads: int | None = None, log: Sequence[str] = (),
+          sections: dict[str, dict] | None = None, observers: Sequence[Observer] = (), progress: bool = True) -> Run:
+    """Adapt a trained controller to ``bodies``, as ``decloco adapt`` does: a short search on
+    them starting from ``source`` (``adaptation_config`` says what each argument takes), into the
+    run directory ``out``, an ordinary run (``resume``, ``evaluate``, ``load`` read it); returns it."""
+    from decloco.evolution.runner import train as run_training
+    from decloco.trackers import make_trackers
+
+    config = adaptation_config(source, bodies, space=space, radius=radius, generations=generations,
+                               popsize=popsize, seed=seed, threads=threads, log=log, sections=sections)
+    trackers = make_trackers(config.run.log)
+    path = run_training(config, out, observers=_observers((*trackers, *observers), progress))
     return load_run(path)
 
 

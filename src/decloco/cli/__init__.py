@@ -19,7 +19,7 @@ from decloco import __version__
 from decloco.errors import UserError
 
 # Modules that each define ``register(group)``; one per capability.
-COMMAND_MODULES = ("bodies", "evaluate", "plot", "render", "view", "compare", "train", "bench", "demo", "report")
+COMMAND_MODULES = ("bodies", "evaluate", "plot", "render", "view", "compare", "train", "adapt", "bench", "demo", "report")
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})

@@ -163,7 +163,8 @@ class TimeLeft:
     def __init__(self, config: Config):
         run, judge, training = config.run, config.judge_simulation, config.simulation
         measured = measured_bodies([body.name for body in config.bodies()], run.seed)
-        self.total, self.every, self.candidates = run.generations, run.center_every, run.candidates
+        self.total, self.every = run.generations, run.center_every
+        self.candidates = run.candidates + (1 if config.adapt.adapting else 0)  # an adaptation measures its start too
         self.check_steps = len(measured) * run.select_repeats * judge.steps  # one solution's measure
         self.cost_ratio = STEP_COST.get(judge.integrator, 1.0) / STEP_COST.get(training.integrator, 1.0)
         self.generations = 0

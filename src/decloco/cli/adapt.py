@@ -1,0 +1,84 @@
+"""``decloco adapt``: a trained controller searched on a new body for a short budget.
+
+    decloco adapt SOURCE --body B[,B...] [--out RUN_DIR] [--space body|all] [--radius R]
+                  [--generations N] [--popsize N] [--seed S] [--threads N] [--log TRACKER]
+
+SOURCE is a run directory, a params file, or a shipped model's name (``generalist``, ``wave``,
+...). The run directory is an ordinary run's: ``decloco evaluate``, ``render``, ``view``,
+``plot`` and ``train --resume`` read it (docs/adaptation.md).
+"""
+
+from __future__ import annotations
+
+import datetime
+import re
+from pathlib import Path
+
+import click
+from rich.console import Console
+
+from decloco.cli.options import FloatRange, IntRange
+from decloco.controllers.adaptation import DEFAULT_RADIUS, DEFAULT_SPACE, SPACES
+
+
+def register(cli: click.Group) -> None:
+    cli.add_command(adapt_command)
+
+
+@click.command("adapt")
+@click.argument("source")
+@click.option("--body", "bodies", required=True, metavar="B[,B...]",
+              help="The new body or bodies: standard names, body files, gen-S-IIII, a folder, any body set.")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Run directory to create (default: runs/adapt-<source>-<body>-<time>).")
+@click.option("--space", type=click.Choice(SPACES), default=None,
+              help=f"What is searched around the start: body (a turn of the frame it reads poses in, a phase "
+                   f"offset per sinusoid, an amplitude scale) or all (every parameter). Default: {DEFAULT_SPACE}.")
+@click.option("--radius", type=FloatRange(min=0, min_open=True), default=None,
+              help="The search's initial spread around the start (the norm of its standard deviations). "
+                   f"Default: {', '.join(f'{space} {radius:g}' for space, radius in DEFAULT_RADIUS.items())}.")
+@click.option("--generations", type=IntRange(min=1), default=None,
+              help="Generations of the search (default: the adapt preset's 20, under 2 minutes on 2 cores "
+                   "for a 10-hinge body).")
+@click.option("--popsize", type=IntRange(min=2), default=None, help="Solutions per generation (default 32).")
+@click.option("--seed", type=IntRange(min=0), default=None, help="Seed of everything random in the search.")
+@click.option("--threads", type=IntRange(min=0), default=None, help="Simulation threads (0: every core).")
+@click.option("--log", "log", multiple=True, metavar="TRACKER[,TRACKER]",
+              help="Also log to these experiment trackers: tensorboard, mlflow, wandb (docs/trackers.md).")
+def adapt_command(source, bodies, out, space, radius, generations, popsize, seed, threads, log) -> None:
+    """Adapt a trained controller to a new body: a short search on it, starting from SOURCE.
+
+    SOURCE: a run directory, a params file, or a shipped model (generalist, wave, decloco, scn0,
+    mlp4). The search runs on implicitfast physics and RK4 judges: best.json is the best of the
+    final centre, the best samples and the start itself, on 16 perturbed RK4 episodes per body.
+    Continue a stopped adaptation with decloco train --resume RUN_DIR.
+    """
+    from decloco.api import adaptation_config
+    from decloco.cli.train import ProgressDisplay
+    from decloco.evolution.runner import train
+    from decloco.trackers import make_trackers
+
+    logs = [name.strip() for value in log for name in value.split(",") if name.strip()]
+    config = adaptation_config(source, bodies, space=space, radius=radius, generations=generations,
+                               popsize=popsize, seed=seed, threads=threads, log=logs)
+    trackers = make_trackers(config.run.log)
+    if out is None:
+        out = default_adapt_directory(source, [body.name for body in config.bodies()])
+    searched = config.search_space()
+    console = Console()
+    console.print(f"adapting {source} ({config.run.controller}) in the {config.adapt.space} space: "
+                  f"{searched.size} parameters around its own, radius {config.optimizer.radius_init:g}; "
+                  f"search on {config.simulation.physics}, judged on {config.judge_simulation.physics}",
+                  highlight=False, soft_wrap=True)
+    train(config, out, observers=(ProgressDisplay(console), *trackers))
+
+
+def default_adapt_directory(source: str, bodies: list[str]) -> Path:
+    """runs/adapt-<source>-<first body>-<time>, made unique if that name is taken."""
+    stem = re.sub(r"[^A-Za-z0-9_.-]+", "-", Path(source.rstrip("/")).stem or "source")
+    base = Path("runs") / f"adapt-{stem}-{bodies[0]}-{datetime.datetime.now():%Y%m%d-%H%M%S}"
+    path, count = base, 1
+    while path.exists():
+        count += 1
+        path = base.with_name(f"{base.name}-{count}")
+    return path

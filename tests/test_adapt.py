@@ -1,0 +1,209 @@
+"""``decloco adapt`` (docs/adaptation.md): the search spaces around a trained controller, checked
+against hand computations, and the command as a user meets it: an ordinary run directory that
+starts where its source is, resumes exactly, never hands back less than its start, and refuses
+bad input in one line with nothing written."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import tomllib
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+import decloco
+from decloco.api import adaptation_config
+from decloco.bodies import build_model, hinge_layout, standard_body
+from decloco.controllers import CONTROLLERS, Observation, make_controller, random_params, read_params
+from decloco.controllers.adaptation import SPACES, search_space
+from decloco.errors import UserError
+from decloco.models import shipped_names, shipped_path
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = {"simulation": {"seconds": 0.5}, "run": {"select_repeats": 2, "candidates": 2}}
+
+
+def turned_observation(observation: Observation, angle: float) -> Observation:
+    """Every hinge's pose read in a frame turned by ``angle`` about z, by MuJoCo's own quaternion
+    product: position Rz(angle)ᵀ p, orientation r⁻¹ ⊗ q (the paper's [x, y, z, w] order)."""
+    c, s = np.cos(angle), np.sin(angle)
+    rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    inverse = np.array([np.cos(angle / 2), 0.0, 0.0, -np.sin(angle / 2)])  # w x y z
+    hinges = observation.hinges.copy()
+    for index in np.ndindex(hinges.shape[:2]):
+        hinges[index][:3] = rotation.T @ observation.hinges[index][:3]
+        x, y, z, w = observation.hinges[index][3:]
+        product = np.empty(4)
+        mujoco.mju_mulQuat(product, inverse, np.array([w, x, y, z]))
+        hinges[index][3:] = [*product[1:], product[0]]
+    return dataclasses.replace(observation, hinges=hinges)
+
+
+def random_observation(episodes: int, hinges: int, seed: int = 0) -> Observation:
+    rng = np.random.default_rng(seed)
+    quaternions = rng.normal(size=(episodes, hinges, 4))
+    quaternions /= np.linalg.norm(quaternions, axis=-1, keepdims=True)
+    positions = rng.uniform(-0.3, 0.3, (episodes, hinges, 3))
+    return Observation(np.concatenate([positions, quaternions], -1), rng.uniform(-1, 1, (episodes, 7)),
+                       rng.uniform(-1, 1, (episodes, 6)))
+
+
+@pytest.mark.parametrize("name", ["decloco", "scn0", "mlp4"])
+def test_turned_params_read_the_world_as_the_start_reads_a_turned_frame(name):
+    controller = make_controller(name)
+    layout = hinge_layout(build_model(standard_body("spider")))
+    params = random_params(controller, 3, seed=1) * 0.5
+    angle = np.array([0.7, -2.1, 3.0])
+    observation = random_observation(3, layout.num_hinges)
+    prepared, state = controller.prepare(controller.turned(params, angle), layout, 4)
+    got, _ = controller.targets(prepared, state, observation, 1)
+    for episode in range(3):
+        one = dataclasses.replace(observation, hinges=observation.hinges[episode:episode + 1],
+                                  core=observation.core[episode:episode + 1],
+                                  core_velocity=observation.core_velocity[episode:episode + 1])
+        prepared, state = controller.prepare(params[episode:episode + 1], layout, 4)
+        want, _ = controller.targets(prepared, state, turned_observation(one, angle[episode]), 1)
+        np.testing.assert_allclose(got[episode], want[0], rtol=1e-12, atol=1e-12)
+
+
+def test_a_turned_wave_travels_as_the_start_on_turned_rest_positions():
+    controller = make_controller("wave")
+    layout = hinge_layout(build_model(standard_body("gecko")))
+    params = random_params(controller, 2, seed=2)
+    angle = np.array([0.4, 1.9])
+    got, _ = controller.prepare(controller.turned(params, angle), layout, 5)
+    for episode in range(2):
+        c, s = np.cos(angle[episode]), np.sin(angle[episode])
+        rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        turned = dataclasses.replace(layout, position=layout.position @ rotation)  # each row Rᵀ p
+        want, _ = controller.prepare(params[episode:episode + 1], turned, 5)
+        np.testing.assert_allclose(got["fourier"][episode], want["fourier"][0], rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("space", SPACES)
+@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+def test_zero_offsets_are_the_start_to_the_bit(name, space):
+    controller = make_controller(name)
+    start = random_params(controller, 1, seed=3)[0]
+    try:
+        searched = search_space(space, controller, start)
+    except UserError:
+        assert space == "body" and name == "cpg"  # no frame to turn and no sinusoids
+        return
+    assert np.array_equal(searched.expand(np.zeros((2, searched.size))), np.stack([start, start]))
+
+
+def test_the_body_space_turns_shifts_phases_and_scales_amplitudes():
+    controller = make_controller("scn0")
+    start = random_params(controller, 1, seed=4)[0]
+    searched = search_space("body", controller, start)
+    assert searched.size == 1 + 16 + 1
+    offsets = np.zeros((1, searched.size))
+    offsets[0, 1:17] = np.linspace(-1, 1, 16)
+    offsets[0, 17] = np.log(2.0)
+    expanded = searched.expand(offsets)[0]
+    parts = controller.parameter_slices()
+    np.testing.assert_allclose(expanded[parts["phase"]], start[parts["phase"]] + np.linspace(-1, 1, 16))
+    np.testing.assert_allclose(expanded[parts["amplitude"]], 2.0 * start[parts["amplitude"]])
+    np.testing.assert_array_equal(expanded[parts["frequency"]], start[parts["frequency"]])
+    np.testing.assert_array_equal(expanded[parts["w"]], start[parts["w"]])  # no turn
+    offsets[0, 0] = 0.3
+    assert not np.allclose(searched.expand(offsets)[0][parts["w"]], start[parts["w"]])
+
+
+def test_kinds_without_body_level_parameters_say_so():
+    with pytest.raises(UserError, match="cpg has no body-level parameters"):
+        search_space("body", make_controller("cpg"), np.zeros(make_controller("cpg").num_params))
+    for name in ("steer", "global"):  # steer's steering reads y alone; global reads its heading frame
+        controller = make_controller(name)
+        assert list(search_space("body", controller, np.zeros(controller.num_params)).parts) == ["phase", "scale"]
+
+
+def test_the_shipped_models_are_in_the_package_by_name():
+    assert {"decloco", "generalist", "scn0", "mlp4", "wave"} <= set(shipped_names())
+    for name in shipped_names():
+        path = shipped_path(name)
+        assert path.is_file() and path.parent.name == "models" and path.parent.parent.name == "decloco"
+        read_params(path)
+    assert decloco.load("generalist").controller.name == "scn0"
+    setup = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["decloco"]
+    assert "models/*.json" in setup  # the wheel carries them (docs/adaptation.md)
+
+
+def test_an_adaptation_records_its_start_and_begins_there():
+    config = adaptation_config("generalist", "gen-9-0001", sections=TINY)
+    start = read_params(shipped_path("generalist"))[1]
+    assert config.adapt.source == "generalist" and config.adapt.space == "body"
+    assert np.array_equal(config.adapt.start, start)
+    assert config.simulation.integrator == "implicitfast" and config.judge.integrator == "rk4"
+    assert config.run.controller == "scn0" and config.run.bodies == ("gen-9-0001",)
+
+
+@pytest.fixture(scope="module")
+def adapted(tmp_path_factory):
+    """One tiny adaptation (2 generations of 4, 0.5-s episodes) and the same stopped after 1 and resumed."""
+    root = tmp_path_factory.mktemp("adapt")
+    whole = decloco.adapt("scn0", "spider", root / "whole", generations=2, popsize=4, threads=2, sections=TINY,
+                          progress=False)
+    decloco.adapt("scn0", "spider", root / "part", generations=1, popsize=4, threads=2, sections=TINY,
+                  progress=False)
+    resumed = decloco.resume(root / "part", generations=2, progress=False)
+    return whole, resumed
+
+
+def _rows(path: Path) -> list[dict]:
+    return [{key: value for key, value in row.items() if key != "wall_seconds"}
+            for row in csv.DictReader((path / "generations.csv").open())]
+
+
+def test_an_adaptation_is_an_ordinary_run_directory(adapted):
+    whole, _ = adapted
+    best = json.loads((whole.path / "best.json").read_text())
+    assert best["controller"] == "scn0" and best["kind"] == "selected"
+    assert [candidate["candidate"] for candidate in best["candidates"]][-1] == "start"
+    config = tomllib.loads((whole.path / "config.toml").read_text())
+    assert config["adapt"]["source"] == "scn0" and len(config["adapt"]["start"]) == 56
+    report = decloco.evaluate(whole.path, "spider", repeats=2, seconds=0.5)
+    assert np.isfinite(report.bodies["spider"].median("displacement_x")).all()
+
+
+def test_an_adaptation_never_hands_back_less_than_its_start(adapted):
+    whole, _ = adapted
+    best = json.loads((whole.path / "best.json").read_text())
+    start = next(c for c in best["candidates"] if c["candidate"] == "start")
+    assert best["perturbed"]["fitness"] >= start["fitness"]
+    assert best["perturbed"]["fitness"] == max(c["fitness"] for c in best["candidates"])
+
+
+def test_a_resumed_adaptation_is_the_uninterrupted_one(adapted):
+    whole, resumed = adapted
+    assert _rows(whole.path) == _rows(resumed.path)
+    assert np.array_equal(whole.best.params, resumed.best.params)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["nosuch", "--body", "gecko"], "no such run directory or params file, nor a shipped model"),
+    (["BODY", "--body", "gecko"], "not a params file"),
+    (["generalist", "--body", "NOHINGE"], "the body has no hinge"),
+    (["generalist", "--body", "gecko", "--generations", "0"], "--generations must be at least 1, got 0"),
+    (["generalist", "--body", "gecko", "--radius", "0"], "--radius must be a finite number > 0"),
+    (["cpg.json", "--body", "gecko"], "cpg has no body-level parameters"),
+])
+def test_bad_input_gets_one_line_and_nothing_written(tmp_path, run_cli, args, message):
+    body = {"tree": {"type": "core", "children": {"front": {"type": "hinge"}}}}
+    (tmp_path / "body.json").write_text(json.dumps(body))
+    (tmp_path / "nohinge.json").write_text(json.dumps({"tree": {"type": "core", "children": {}}}))
+    cpg = make_controller("cpg")
+    (tmp_path / "cpg.json").write_text(json.dumps({"controller": "cpg", "params": [0.1] * cpg.num_params}))
+    names = {"BODY": str(tmp_path / "body.json"), "NOHINGE": str(tmp_path / "nohinge.json"),
+             "cpg.json": str(tmp_path / "cpg.json")}
+    before = sorted(tmp_path.rglob("*"))
+    code, out, err = run_cli("adapt", *[names.get(arg, arg) for arg in args], "--out", str(tmp_path / "run"))
+    assert code != 0
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("decloco: error: ") and message in lines[0], err
+    assert sorted(tmp_path.rglob("*")) == before
