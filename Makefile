@@ -15,8 +15,10 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test,warp,docs,trackers]'
 	touch $(STAMP)
 
+# .ci/viewer-deps installs what the viewer's end-to-end test needs, or says in one line why it skips.
 test: setup
-	MUJOCO_GL=egl $(BIN)/python -m pytest
+	@bash .ci/viewer-deps
+	MUJOCO_GL=egl $(BIN)/python -m pytest --durations=10
 
 demo: setup
 	MUJOCO_GL=egl $(BIN)/decloco demo

@@ -12,6 +12,7 @@ import pytest
 from decloco.bodies import build_model, resolve_body, role
 from decloco.controllers import make_controller, random_params, write_params
 from decloco.fitness import FitnessConfig, evaluate
+from decloco.reporting import statistics
 from decloco.reporting.statistics import RATIO_MIN_TRAINING_M
 from decloco.reporting.evaluation import (
     REPORTED_TERMS as TERMS, evaluate_solutions, select_bodies, yawed_state,
@@ -75,7 +76,12 @@ def test_training_fitness_is_the_minimum_over_the_bodies(solution):
     assert report.fitness[0] == min(body.mean("fitness")[0] for body in report.bodies.values())
 
 
-def test_groups_and_effect_sizes_are_reported_between_training_and_test(solution):
+@pytest.mark.parametrize("threshold", ["real", "below the fixture's training mean"])
+def test_groups_and_effect_sizes_are_reported_between_training_and_test(solution, monkeypatch, threshold):
+    # The fixture's training mean (about -0.05 m) is below the real threshold: the n/a branch. A
+    # threshold far below it runs the ratio branch on the same episodes.
+    if threshold != "real":
+        monkeypatch.setattr(statistics, "RATIO_MIN_TRAINING_M", -10.0)
     controller, params = solution
     bodies = [resolve_body(name) for name in ("babya", "insect", "gecko", "park")]
     report = evaluate_solutions(controller, params, bodies, simulation=SHORT, training=("babya", "insect"), threads=2)
@@ -83,9 +89,10 @@ def test_groups_and_effect_sizes_are_reported_between_training_and_test(solution
     comparison = report.effect_sizes["fitness"]
     assert (comparison.n_train, comparison.n_test) == (2, 1)
     train = [report.bodies[n].mean("displacement_x")[0] for n in ("babya", "insect")]
-    if np.mean(train) >= RATIO_MIN_TRAINING_M:
+    if threshold != "real":
         assert report.generalisation == pytest.approx(report.bodies["gecko"].mean("displacement_x")[0] / np.mean(train))
     else:  # a training mean this small gives no ratio (docs/results.md shows n/a)
+        assert np.mean(train) < RATIO_MIN_TRAINING_M
         assert math.isnan(report.generalisation)
 
 

@@ -104,7 +104,8 @@ def test_selection_picks_the_candidate_with_the_best_perturbed_fitness(run_cli, 
 
     out = tmp_path / "run"
     code, stdout, err = run_cli("train", "--preset", "smoke", "--generations", "3", "--out", str(out))
-    assert code == 0, err and "selection on 4 perturbed episodes" in stdout
+    assert code == 0, err
+    assert "selection on 4 perturbed episodes per body" in stdout
     best = json.loads((out / "best.json").read_text())
     candidates = best["candidates"]
     assert best["kind"] == "selected" and len(candidates) == 3 and candidates[0]["candidate"] == "centre"

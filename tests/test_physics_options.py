@@ -34,7 +34,9 @@ def test_another_integrator_and_timestep_are_other_physics():
     assert simulation.steps == 250 and simulation.num_controls == 15  # control_period counts physics steps
     rk4 = results["rk4", 0.001].bodies["spider"]["displacement_x"]
     implicit = results["implicitfast", 0.001].bodies["spider"]["displacement_x"]
+    coarse = results["implicitfast", 0.002].bodies["spider"]["displacement_x"]
     assert np.all(np.isfinite(implicit)) and not np.array_equal(rk4, implicit)
+    assert np.all(np.isfinite(coarse)) and not np.array_equal(coarse, implicit)
 
 
 def test_an_engine_refuses_models_compiled_for_another_timestep():

@@ -78,7 +78,11 @@ def test_median_of_films_the_perturbed_episode_evaluate_puts_in_the_middle(run_c
     assert code == 0, err
     assert "the median of 5 perturbed episodes (σ 0.0001)" in out
     filmed = float(out.split("forward displacement ", 1)[1].split(" m", 1)[0])
-    assert filmed == pytest.approx(sorted(episodes)[2], abs=5e-4) and len(set(np.round(episodes, 6))) > 1
+    ranked = sorted(episodes)
+    assert len(set(np.round(episodes, 6))) > 1
+    # The printed 4 decimals are within 5e-5 of the filmed episode: it is the median, and no other is as near.
+    assert filmed == pytest.approx(ranked[2], abs=5e-5)
+    assert int(np.argmin([abs(filmed - dx) for dx in ranked])) == 2
     code, _, err = run_cli("render", str(run), "--body", "spider", "-o", str(tmp_path / "w.gif"), "--perturb", "1e-3")
     assert code != 0 and "--perturb needs --median-of" in err and not (tmp_path / "w.gif").exists()
 

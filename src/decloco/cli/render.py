@@ -64,7 +64,7 @@ def render(source, body, output, seconds, size, fps, median_of, perturb, threads
     click.echo(
         f"wrote {output}: {robot_body.name}, {written['frames']} frames at {fps:g} fps, "
         f"{written['size'][0]}x{written['size'][1]}, {simulation.seconds:g} s, "
-        f"forward displacement {written['displacement_x']:+.3f} m{note}"
+        f"forward displacement {written['displacement_x']:+.4f} m{note}"
     )
 
 
