@@ -8,6 +8,9 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import os
+import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
@@ -130,8 +133,23 @@ def test_the_shipped_models_are_in_the_package_by_name():
         assert path.is_file() and path.parent.name == "models" and path.parent.parent.name == "decloco"
         read_params(path)
     assert decloco.load("generalist").controller.name == "scn0"
-    setup = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["decloco"]
-    assert "models/*.json" in setup  # the wheel carries them (docs/adaptation.md)
+
+
+def test_an_installed_wheel_reaches_the_shipped_models_by_name_without_a_clone(tmp_path):
+    wheels, target, elsewhere = tmp_path / "wheels", tmp_path / "installed", tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "--no-build-isolation", "-q",
+                    "-w", str(wheels)], check=True, capture_output=True)
+    (wheel,) = wheels.glob("decloco-*.whl")
+    subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(target), str(wheel)],
+                   check=True, capture_output=True)
+    probe = ("import decloco, decloco.models as m; print(decloco.__file__); "
+             "print(decloco.load('generalist').controller.name, m.shipped_names())")
+    done = subprocess.run([sys.executable, "-c", probe], cwd=elsewhere, capture_output=True, text=True,
+                          env={**os.environ, "PYTHONPATH": str(target)}, check=True)
+    where, shipped = done.stdout.splitlines()
+    assert Path(where).is_relative_to(target)  # the wheel's decloco, not the clone's
+    assert shipped.startswith("scn0 (") and "'generalist'" in shipped and "'wave'" in shipped
 
 
 def test_an_adaptation_records_its_start_and_begins_there():
@@ -207,3 +225,63 @@ def test_bad_input_gets_one_line_and_nothing_written(tmp_path, run_cli, args, me
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("decloco: error: ") and message in lines[0], err
     assert sorted(tmp_path.rglob("*")) == before
+
+
+# --- the study's report section (reporting/adaptation.py) -----------------------------------------
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    """A tiny adaptation study: scn0 adapted from the shipped model and from scratch on two bodies."""
+    root = tmp_path_factory.mktemp("study")
+    tiny = {"simulation": {"seconds": 0.5}, "run": {"select_repeats": 2, "candidates": 2, "center_every": 1}}
+    for body in ("spider", "gen-9-0002"):
+        decloco.adapt("scn0", body, root / "adapted" / f"{body}-s0", generations=2, popsize=4, threads=2,
+                      sections=tiny, progress=False)
+        decloco.train(root / "scratch" / f"{body}-s0", preset="adapt", controller="scn0", bodies=body,
+                      generations=2, popsize=4, threads=2, progress=False,
+                      sections={"simulation": tiny["simulation"]}, **{k: v for k, v in tiny["run"].items()})
+    return root
+
+
+def test_the_study_reads_each_runs_own_measures_at_its_steps(study):
+    from decloco.reporting.adaptation import read_adaptation
+
+    methods = read_adaptation(study)
+    assert list(methods) == ["adapted", "scratch"] and methods["adapted"].adapted and not methods["scratch"].adapted
+    run = methods["adapted"].runs[("spider", 0)]
+    best = json.loads((study / "adapted" / "spider-s0" / "best.json").read_text())
+    start = next(c for c in best["candidates"] if c["candidate"] == "start")
+    per_generation = 4 * 2 * 500  # popsize x repeats x steps of a 0.5-s episode
+    assert [steps for steps, _ in run.curve] == [0, per_generation, 2 * per_generation, 2 * per_generation]
+    assert run.curve[0][1] == start["bodies"]["spider"]["displacement_x"]["median"]
+    assert run.curve[-1][1] == run.final == best["perturbed"]["bodies"]["spider"]["displacement_x"]["median"]
+    rows = list(csv.DictReader((study / "adapted" / "spider-s0" / "generations.csv").open()))
+    assert run.curve[1][1] == float(rows[0]["center_displacement_x"])
+    assert 0 not in [steps for steps, _ in methods["scratch"].runs[("spider", 0)].curve]
+
+
+def test_the_comparison_is_at_equal_steps_and_its_section_says_so(study):
+    from decloco.reporting.adaptation import compare, read_adaptation, section
+
+    methods = read_adaptation(study)
+    comparison = compare(methods["adapted"], methods["scratch"])
+    assert comparison.bodies == 2 and comparison.budgets == (4000, 8000)
+    ours = [methods["adapted"].at(8000)[key] for key in sorted(methods["adapted"].runs)]
+    assert comparison.adapted_medians[-1] == pytest.approx(np.median(ours))
+    lines = "\n".join(section(methods, [("adapted", "scratch")], None, ["gen-9-0002"], ["spider"], minutes=2))
+    assert "## A body it has never seen, after 2 minutes" in lines and "**adapted against scratch** (2 bodies" in lines
+    assert "of 1 held-out bodies" in lines
+
+
+def test_the_bootstrap_interval_holds_the_median_and_narrows_with_more_bodies():
+    from decloco.reporting.adaptation import interval
+
+    rng = np.random.default_rng(5)
+    small, large = rng.normal(0.3, 0.2, 10), rng.normal(0.3, 0.2, 400)
+    point, low, high = interval(small)
+    assert point == np.median(small) and low <= point <= high
+    _, large_low, large_high = interval(large)
+    assert large_high - large_low < high - low
+    assert abs(large_high - large_low - 2 * 1.96 * 1.2533 * 0.2 / np.sqrt(400)) < 0.02  # the median's normal width
+    assert interval([0.4, 0.4, 0.4]) == (0.4, 0.4, 0.4)

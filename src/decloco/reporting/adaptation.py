@@ -1,0 +1,258 @@
+"""A body it has never seen, after N minutes: adaptation from a shared start against a search from scratch.
+
+Reads a folder of run directories ``METHOD/BODY-sSEED`` (``studies/adaptation.py`` writes them)
+and measures, per method, each body's median dx over the perturbed RK4 episodes the runs
+themselves measured (docs/adaptation.md):
+
+- at generation 0 of an adaptation, the start (zero-shot): best.json's ``start`` candidate;
+- every ``[run] center_every`` generations, the search's centre (``center_displacement_x``);
+- at the end, the selected model (best.json).
+
+Each point is placed at the physics steps spent to reach it (the search's: popsize x repeats x
+steps per generation). Intervals are percentile bootstrap intervals over bodies (and seeds)
+computed by scipy.stats.bootstrap (10,000 resamples, seed 0).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from decloco.errors import UserError
+from decloco.reporting.runs import load_run
+
+RESAMPLES = 10_000
+CONFIDENCE = 0.95
+THRESHOLDS = (0.25, 0.5)  # m forward in 6 s: the shares reported at each budget
+
+
+@dataclass(frozen=True)
+class AdaptedRun:
+    """One (body, seed) of one method: the median dx at each measured budget and at the end."""
+
+    body: str
+    seed: int
+    curve: tuple[tuple[int, float], ...]  # (physics steps, median dx), the start at 0 where there is one
+    final: float  # the selected model's median dx
+    steps: int  # the search's physics steps in all
+    seconds: float  # wall time of the generations
+    source: str  # the [adapt] source, "" from scratch
+    space: str
+
+
+@dataclass
+class Method:
+    name: str
+    runs: dict[tuple[str, int], AdaptedRun] = field(default_factory=dict)
+
+    @property
+    def adapted(self) -> bool:
+        return any(run.source for run in self.runs.values())
+
+    def at(self, steps: int) -> dict[tuple[str, int], float]:
+        """(body, seed) -> the median dx of the last point at or before ``steps``."""
+        found = {}
+        for key, run in self.runs.items():
+            points = [dx for spent, dx in run.curve if spent <= steps]
+            if points:
+                found[key] = points[-1]
+        return found
+
+
+def read_adaptation(folder: str | Path) -> dict[str, Method]:
+    """Every finished run of ``folder``/METHOD/BODY-sSEED, by method (folder order)."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise UserError(f"{folder}: no adaptation study there")
+    methods: dict[str, Method] = {}
+    for method_dir in sorted(path for path in folder.iterdir() if path.is_dir()):
+        method = Method(method_dir.name)
+        for run_dir in sorted(path for path in method_dir.iterdir() if path.is_dir()):
+            adapted = _read_run(run_dir)
+            if adapted is not None:
+                method.runs[(adapted.body, adapted.seed)] = adapted
+        if method.runs:
+            methods[method.name] = method
+    return methods
+
+
+def _read_run(path: Path) -> AdaptedRun | None:
+    best_file = path / "best.json"
+    if not best_file.is_file() or json.loads(best_file.read_text()).get("kind") != "selected":
+        return None  # still running, or stopped before its selection
+    run = load_run(path)
+    document = json.loads(best_file.read_text())
+    config = document["config"]
+    (body,) = document["perturbed"]["bodies"]
+    per_generation = config["run"]["popsize"] * config["fitness"]["repeats"] * round(
+        config["simulation"]["seconds"] / config["simulation"]["timestep"])
+    generations = run.generations
+    curve = []
+    start = next((c for c in document["candidates"] if c["candidate"] == "start"), None)
+    if start is not None:
+        curve.append((0, float(start["bodies"][body]["displacement_x"]["median"])))
+    for generation, dx in zip(generations["generation"], generations["center_displacement_x"]):
+        if math.isfinite(dx):
+            curve.append((int(generation) * per_generation, float(dx)))
+    final = float(document["perturbed"]["bodies"][body]["displacement_x"]["median"])
+    total = int(generations["generation"][-1]) * per_generation
+    curve.append((total, final))  # the end: the selected model, not the centre
+    adapt = config.get("adapt", {})
+    return AdaptedRun(body=body, seed=int(config["run"]["seed"]), curve=tuple(curve), final=final, steps=total,
+                      seconds=float(np.sum(generations["wall_seconds"])), source=adapt.get("source", ""),
+                      space=adapt.get("space", ""))
+
+
+def interval(values, statistic=np.median) -> tuple[float, float, float]:
+    """(statistic, low, high): the percentile bootstrap interval of ``statistic`` over ``values``."""
+    from scipy.stats import bootstrap
+
+    values = np.asarray(values, dtype=np.float64)
+    point = float(statistic(values))
+    if len(values) < 2 or np.all(values == values[0]):
+        return point, point, point
+    result = bootstrap((values,), statistic, n_resamples=RESAMPLES, confidence_level=CONFIDENCE,
+                       method="percentile", random_state=np.random.default_rng(0), vectorized=False)
+    return point, float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """An adapted method against its from-scratch search at the same steps, over the bodies both ran."""
+
+    adapted: str
+    scratch: str
+    budgets: tuple[int, ...]
+    adapted_medians: tuple[float, ...]
+    scratch_medians: tuple[float, ...]
+    differences: tuple[tuple[float, float, float], ...]  # median of (adapted - scratch) per body, with its interval
+    bodies: int
+    saves_steps: bool  # the adapted run reaches scratch's final median within a third of the steps
+
+    @property
+    def worth(self) -> tuple[bool, ...]:
+        """At each budget: >= 2x the from-scratch median dx (where that is positive)."""
+        return tuple(scratch > 0 and adapted >= 2 * scratch
+                     for adapted, scratch in zip(self.adapted_medians, self.scratch_medians))
+
+
+def compare(adapted: Method, scratch: Method) -> Comparison:
+    keys = sorted(set(adapted.runs) & set(scratch.runs))
+    if not keys:
+        raise UserError(f"{adapted.name} and {scratch.name} share no (body, seed)")
+    budgets = sorted({steps for key in keys for steps, _ in scratch.runs[key].curve if steps > 0})
+    adapted_medians, scratch_medians, differences = [], [], []
+    for budget in budgets:
+        ours, theirs = adapted.at(budget), scratch.at(budget)
+        both = [key for key in keys if key in ours and key in theirs]
+        adapted_medians.append(float(np.median([ours[key] for key in both])))
+        scratch_medians.append(float(np.median([theirs[key] for key in both])))
+        differences.append(interval([ours[key] - theirs[key] for key in both]))
+    final = float(np.median([scratch.runs[key].final for key in keys]))
+    third = max(budgets) / 3
+    early = adapted.at(int(third))
+    saves = len(early) == len(keys) and float(np.median([early[key] for key in keys])) >= final
+    return Comparison(adapted.name, scratch.name, tuple(budgets), tuple(adapted_medians), tuple(scratch_medians),
+                      tuple(differences), len(keys), saves)
+
+
+def shares(method: Method, budget: int) -> dict[float, float]:
+    """Threshold -> the share of (body, seed) at or above it at ``budget`` steps."""
+    values = list(method.at(budget).values())
+    return {threshold: float(np.mean([value >= threshold for value in values])) if values else math.nan
+            for threshold in THRESHOLDS}
+
+
+def goal(method: Method, ceiling: Method | None, held_out: list[str], test: list[str]) -> tuple[float, bool, int]:
+    """(share of the held-out bodies at the goal, both test bodies there, bodies counted): a body
+    is there at a median >= 0.5 m, or >= 80 % of its specialist's where that is below 0.5 m."""
+
+    def there(key) -> bool:
+        dx = method.runs[key].final
+        if dx >= 0.5:
+            return True
+        if ceiling is not None and key in ceiling.runs and ceiling.runs[key].final < 0.5:
+            return dx >= 0.8 * ceiling.runs[key].final and ceiling.runs[key].final > 0
+        return False
+
+    held = [key for key in method.runs if key[0] in held_out]
+    share = float(np.mean([there(key) for key in held])) if held else math.nan
+    tests = [key for key in method.runs if key[0] in test]
+    return share, len(tests) == len(test) and all(there(key) for key in tests), len(held)
+
+
+def section(methods: dict[str, Method], pairs: list[tuple[str, str]], ceiling: str | None,
+            held_out: list[str], test: list[str], minutes: float, figure: str | None = None) -> list[str]:
+    """The report's section "A body it has never seen, after N minutes", as markdown lines."""
+    lines = [f"## A body it has never seen, after {minutes:.0f} minutes", ""]
+    lines += ["Each body's median forward displacement dx (m, 6 s) over 16 micro-perturbed RK4 episodes, measured "
+              "by the runs themselves: the start (zero-shot) at 0 steps, the search's centre every few "
+              "generations, the selected model (best.json) at the end. Steps are the search's physics steps "
+              "(implicitfast, 1 ms). Intervals: 95 % percentile bootstrap over bodies (scipy.stats.bootstrap, "
+              f"{RESAMPLES:,} resamples).", ""]
+    if figure:
+        lines += [f"![Median dx over bodies against physics steps, adapted and from scratch]({figure})", ""]
+    lines += ["| method | bodies | zero-shot median dx | final median dx [95 %] | ≥ 0.25 m | ≥ 0.5 m | "
+              "wall time per body (median) |", "|---|---:|---:|---:|---:|---:|---:|"]
+    for name, method in methods.items():
+        runs = list(method.runs.values())
+        zero = [run.curve[0][1] for run in runs if run.source]
+        final = interval([run.final for run in runs])
+        end = max(run.steps for run in runs)
+        share = shares(method, end)
+        zero_text = f"{np.median(zero):+.3f}" if zero else "—"
+        lines.append(f"| {name} | {len(runs)} | {zero_text} | {final[0]:+.3f} [{final[1]:+.3f}, {final[2]:+.3f}] | "
+                     f"{share[0.25]:.0%} | {share[0.5]:.0%} | {np.median([run.seconds for run in runs]):.0f} s |")
+    lines.append("")
+    for adapted_name, scratch_name in pairs:
+        if adapted_name not in methods or scratch_name not in methods:
+            continue
+        comparison = compare(methods[adapted_name], methods[scratch_name])
+        lines += [f"**{adapted_name} against {scratch_name}** ({comparison.bodies} bodies, equal steps): "
+                  "the median over bodies of each one's dx, and the median of the per-body difference.", "",
+                  "| steps | adapted | from scratch | difference [95 %] | ≥ 2× from scratch |",
+                  "|---:|---:|---:|---:|---|"]
+        for budget, ours, theirs, difference, worth in zip(comparison.budgets, comparison.adapted_medians,
+                                                          comparison.scratch_medians, comparison.differences,
+                                                          comparison.worth):
+            lines.append(f"| {budget / 1e6:.2f} M | {ours:+.3f} | {theirs:+.3f} | {difference[0]:+.3f} "
+                         f"[{difference[1]:+.3f}, {difference[2]:+.3f}] | {'yes' if worth else 'no'} |")
+        verdict = "met" if all(comparison.worth) or comparison.saves_steps else "not met"
+        lines += ["", f"The start is worth something (≥ 2× the from-scratch median at every budget, or the "
+                      f"from-scratch final distance within a third of the steps): **{verdict}** "
+                      f"(within a third: {'yes' if comparison.saves_steps else 'no'}).", ""]
+        share, tests, counted = goal(methods[adapted_name], methods.get(ceiling) if ceiling else None, held_out, test)
+        if counted:
+            lines += [f"Goal (≥ 90 % of the held-out bodies and both test bodies at ≥ 0.5 m, or ≥ 80 % of their "
+                      f"specialist's distance where that is below 0.5 m): {share:.0%} of {counted} held-out bodies, "
+                      f"test bodies {'both' if tests else 'not both'}: "
+                      f"**{'met' if share >= 0.9 and tests else 'not met'}**.", ""]
+    return lines
+
+
+def curves_figure(methods: dict[str, Method], path: str | Path) -> None:
+    """Median dx over bodies against physics steps, one line per method, its 95 % band shaded."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(figsize=(7.5, 4.2))
+    colours = plt.get_cmap("tab10").colors  # ten distinct colours, one per method
+    for index, (name, method) in enumerate(methods.items()):
+        budgets = sorted({steps for run in method.runs.values() for steps, _ in run.curve})
+        points = [interval(list(method.at(budget).values())) for budget in budgets]
+        x = np.array(budgets) / 1e6
+        axes.plot(x, [p[0] for p in points], marker="o", color=colours[index % 10], label=name)
+        axes.fill_between(x, [p[1] for p in points], [p[2] for p in points], color=colours[index % 10], alpha=0.15)
+    axes.axhline(0.5, color="0.5", linestyle=":", linewidth=1)
+    axes.set_xlabel("physics steps of the search (millions)")
+    axes.set_ylabel("median dx over bodies (m, 6 s)")
+    axes.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
