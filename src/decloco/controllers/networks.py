@@ -244,18 +244,23 @@ class WaveSCN(SCN):
     def prepare(self, params, layout, num_controls):
         """The Fourier term now differs per hinge: (episodes x num_controls x hinges)."""
         parts = self.split(params)
-        s = self.sinusoids
         place = layout.position / POSITION_SCALE  # (H, 3)
-        shift = parts["wave"].reshape(-1, s, 3) @ place.T  # (E, S, H)
-        gain = 1.0 + parts["gain"].reshape(-1, s, 3) @ place.T
-        t = np.arange(num_controls, dtype=np.float64)[None, :, None]
-        amplitude = parts["amplitude"][:, :, None] * gain  # (E, S, H)
-        fourier = np.zeros((len(shift), num_controls, layout.num_hinges))
-        for i in range(s):  # one sinusoid at a time: (E x T x H), never (E x T x S x H)
-            fourier += amplitude[:, i, None, :] * np.sin(parts["frequency"][:, i, None, None] * t
-                                                         + parts["phase"][:, i, None, None] + shift[:, i, None, :])
+        gain = 1.0 + parts["gain"].reshape(-1, self.sinusoids, 3) @ place.T
+        fourier = self.travelling(parts, place, parts["amplitude"][:, :, None] * gain, num_controls)
         return {"inputs": input_indices(layout, self.neighbours), "w": parts["w"][:, :, None].copy(),
                 "b": parts["b"], "fourier": fourier}, {}
+
+    def travelling(self, parts: dict[str, np.ndarray], place: np.ndarray, amplitude: np.ndarray,
+                   num_controls: int) -> np.ndarray:
+        """(E x num_controls x H) Σ_i amplitude_ij sin(ω_i t + φ_i + k_i·p_j): the travelling
+        sinusoids with per-hinge amplitudes (E x S x H), at every control step t."""
+        shift = parts["wave"].reshape(-1, self.sinusoids, 3) @ place.T  # (E, S, H)
+        t = np.arange(num_controls, dtype=np.float64)[None, :, None]
+        fourier = np.zeros((len(shift), num_controls, len(place)))
+        for i in range(self.sinusoids):  # one sinusoid at a time: (E x T x H), never (E x T x S x H)
+            fourier += amplitude[:, i, None, :] * np.sin(parts["frequency"][:, i, None, None] * t
+                                                         + parts["phase"][:, i, None, None] + shift[:, i, None, :])
+        return fourier
 
     def targets(self, prepared, state, observation, t, xp=np):
         x = gathered(observation.hinges, prepared["inputs"])

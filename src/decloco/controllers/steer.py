@@ -1,9 +1,7 @@
 """The wave steered by the heading (docs/controllers.md): a kind beyond the paper, in its own module.
 
-It lives apart from ``networks.py`` because the report's episode cache keys every evaluation by
-that module's code (``reporting.episode_cache.EPISODE_MODULES``): a kind added there would void
-the cached episodes of every run of every kind. This class's own methods, and those it inherits,
-are in its key all the same.
+Its steering term is the wave's travelling sinusoids (``WaveSCN.travelling``) with amplitudes
+tilted across the body by the heading.
 """
 
 from __future__ import annotations
@@ -37,16 +35,9 @@ class SteerSCN(WaveSCN):
         fourier(t) = F0[t] + sin ψ_t · F1[t]."""
         prepared, state = super().prepare(params, layout, num_controls)
         parts = self.split(params)
-        s = self.sinusoids
         place = layout.position / POSITION_SCALE  # (H, 3)
-        shift = parts["wave"].reshape(-1, s, 3) @ place.T  # (E, S, H)
         amplitude = parts["amplitude"][:, :, None] * parts["steer"][:, :, None] * place[None, None, :, 1]
-        t = np.arange(num_controls, dtype=np.float64)[None, :, None]
-        steering = np.zeros_like(prepared["fourier"])
-        for i in range(s):  # WaveSCN.prepare's loop, with the steering amplitudes
-            steering += amplitude[:, i, None, :] * np.sin(parts["frequency"][:, i, None, None] * t
-                                                          + parts["phase"][:, i, None, None] + shift[:, i, None, :])
-        return {**prepared, "steering": steering}, state
+        return {**prepared, "steering": self.travelling(parts, place, amplitude, num_controls)}, state
 
     def targets(self, prepared, state, observation, t, xp=np):
         _, sin, _ = heading(observation.core, xp)
