@@ -1,7 +1,8 @@
 """A body it has never seen: `decloco adapt` from a shared start against the same search from scratch.
 
     .venv/bin/python studies/adaptation.py run PHASE LANE LANES   # the jobs of one lane (1 thread)
-    .venv/bin/python studies/adaptation.py summary PHASE          # the table, and PHASE/summary.json
+    .venv/bin/python studies/adaptation.py summary PHASE          # the section: PHASE/summary.md, curves.png
+    .venv/bin/python studies/adaptation.py publish PHASE          # ... and into docs/adaptation.md
 
 Every job is one run directory, studies/adaptation/PHASE/METHOD/BODY-sSEED, trained by the
 `adapt` preset's search (SNES, 32 solutions a generation on implicitfast, 2 perturbed episodes
@@ -67,6 +68,11 @@ METHODS = {
 }
 BODIES = {"pilot": PILOT_BODIES, "study": STUDY_BODIES}
 GENERATIONS = {"pilot": 24, "study": None}  # None: the preset's own
+# Wall time of one adaptation as a user runs it (decloco adapt, 2 threads, nothing beside it) on a
+# 10-hinge body, measured on these 2 cores: 20 generations took 2 min 8 s (gen-5-0008), 4.2-4.7 s a
+# generation and 20 s for the selection; so 24 take about 2.4 min and the preset's 16 about 1.8.
+# (The runs here run two at a time on 1 thread each, so their own wall times are about twice that.)
+MINUTES = {"pilot": 2.4, "study": 1.8}
 SEEDS = {"pilot": (0,), "study": (0,)}
 
 
@@ -163,13 +169,36 @@ def summary(phase: str) -> list[str]:
                     method.runs[key] = dataclasses.replace(
                         run, curve=((0, zero_shot(phase, source, run.body)), *run.curve))
     curves_figure(methods, folder / "curves.png")
-    seconds = [run.seconds for method in methods.values() for run in method.runs.values() if run.source]
     lines = section(methods, PAIRS[phase], "specialist" if phase == "study" else None,
-                    HELD_OUT if phase == "study" else BODIES[phase], TEST if phase == "study" else [],
-                    minutes=statistics.median(seconds) / 60 if seconds else 0, figure="curves.png")
+                    HELD_OUT if phase == "study" else [], TEST if phase == "study" else [],
+                    minutes=MINUTES[phase], figure="curves.png")
     (folder / "summary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return lines
+
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+BEGIN, END = "<!-- studies/adaptation.py {phase}: begin -->", "<!-- studies/adaptation.py {phase}: end -->"
+
+
+def publish(phase: str) -> None:
+    """Put PHASE's section (``summary``'s output, headings one level down) and its figure into
+    docs/adaptation.md between its markers, and the figure into docs/adaptation/."""
+    import shutil
+
+    lines = summary(phase)
+    (DOCS / "adaptation").mkdir(exist_ok=True)
+    shutil.copyfile(ROOT / phase / "curves.png", DOCS / "adaptation" / f"{phase}-curves.png")
+    lines = [("#" + line if line.startswith("## ") else line.replace("(curves.png)", f"(adaptation/{phase}-curves.png)"))
+             for line in lines]
+    page = (DOCS / "adaptation.md").read_text()
+    begin, end = BEGIN.format(phase=phase), END.format(phase=phase)
+    block = "\n".join([begin, *lines, end])
+    if begin in page:
+        page = page[:page.index(begin)] + block + page[page.index(end) + len(end):]
+    else:
+        page = page.rstrip("\n") + "\n\n" + block + "\n"
+    (DOCS / "adaptation.md").write_text(page)
 
 
 if __name__ == "__main__":
@@ -178,5 +207,7 @@ if __name__ == "__main__":
         run_lane(phase, int(sys.argv[3]), int(sys.argv[4]))
     elif command == "summary":
         summary(phase)
+    elif command == "publish":
+        publish(phase)
     else:
         raise SystemExit(__doc__)

@@ -209,7 +209,10 @@ def test_a_resumed_adaptation_is_the_uninterrupted_one(adapted):
     (["generalist", "--body", "NOHINGE"], "the body has no hinge"),
     (["generalist", "--body", "gecko", "--generations", "0"], "--generations must be at least 1, got 0"),
     (["generalist", "--body", "gecko", "--radius", "0"], "--radius must be a finite number > 0"),
-    (["cpg.json", "--body", "gecko"], "cpg has no body-level parameters"),
+    (["cpg.json", "--body", "gecko"], "--space: cpg has no body-level parameters"),
+    (["", "--body", "gecko"], "SOURCE is empty"),
+    (["generalist", "--body", "gecko,"], "--body: an empty name"),
+    (["generalist", "--body", "nosuchbody"], "--body: unknown body 'nosuchbody'"),
 ])
 def test_bad_input_gets_one_line_and_nothing_written(tmp_path, run_cli, args, message):
     body = {"tree": {"type": "core", "children": {"front": {"type": "hinge"}}}}

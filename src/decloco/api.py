@@ -16,6 +16,8 @@ Errors are ``decloco.UserError``: the one line the command line would print.
 from __future__ import annotations
 
 import dataclasses
+import math
+import numbers
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -105,17 +107,29 @@ def adaptation_config(source: Source, bodies: str | Sequence[str], *, space: str
         solution, words = source.best, str(source.path)
     elif isinstance(source, SavedSolution):
         solution, words = source, str(source.path)
+    elif not str(source).strip():
+        raise UserError("SOURCE is empty: give a run directory, a params file or a shipped model's name")
     else:
         solution, words = load_solution(source), str(source)
     space = DEFAULT_SPACE if space is None else space
     if space not in SPACES:
         raise UserError(f"unknown search space {space!r} (known: {', '.join(SPACES)})")
     radius = DEFAULT_RADIUS[space] if radius is None else radius
-    if isinstance(radius, bool) or not isinstance(radius, (int, float)) or not radius > 0 or not np.isfinite(radius):
+    if isinstance(radius, bool) or not isinstance(radius, numbers.Real) or not float(radius) > 0 \
+            or not math.isfinite(float(radius)):
         raise UserError(f"the radius must be a positive number, got {radius!r}")
+    if "adapt" in (sections or {}):
+        raise UserError("sections cannot set [adapt]: the source, space and start are adapt's own arguments")
     controller = solution.controller
     if isinstance(bodies, str):
-        bodies = [name.strip() for name in bodies.split(",") if name.strip()]
+        bodies = bodies.split(",")
+    bodies = [str(name).strip() for name in bodies]
+    if not any(bodies) or not all(bodies):
+        raise UserError(f"--body: {'an empty name' if any(bodies) else 'no body named'}: give body names, "
+                        "body files or a body set, separated by commas")
+    trained = solution.training_simulation or solution.simulation
+    # The start's own time base: its sinusoids' ω are per control step, and its servos as it was trained.
+    own = {"control_period": trained.control_period, "torque_limited": trained.torque_limited}
     run = {"controller": controller.name, **controller.sizes(), "bodies": list(bodies)}
     for key, value in (("generations", generations), ("popsize", popsize), ("seed", seed), ("threads", threads)):
         if value is not None:
@@ -125,6 +139,7 @@ def adaptation_config(source: Source, bodies: str | Sequence[str], *, space: str
     overrides = {section: dict(values) for section, values in (sections or {}).items()}
     overrides["run"] = {**overrides.get("run", {}), **run}
     overrides["optimizer"] = {**overrides.get("optimizer", {}), "radius_init": float(radius)}
+    overrides["simulation"] = {**own, **overrides.get("simulation", {})}
     overrides["adapt"] = {"source": words, "space": space, "start": solution.params.tolist()}
     config = load_config(preset="adapt", overrides=overrides)
     _check_drives(config, words)

@@ -3,7 +3,7 @@
 ``decloco adapt`` starts from a trained controller (the start, θ₀) and searches on a new body.
 The search algorithm samples offsets z around 0, and ``expand`` maps each to the controller's
 own parameters, so that the engine, the run directory and every reader of ``best.json`` see an
-ordinary controller of the start's kind. z = 0 is the start exactly, to the bit.
+ordinary controller of the start's kind. z = 0 gives the start's values exactly.
 
 - ``all``: every parameter, θ = θ₀ + z (z has num_params entries).
 - ``body``: a few body-level parameters, for a body whose gait carries over but whose
@@ -27,7 +27,7 @@ from decloco.controllers.networks import Controller
 from decloco.errors import UserError
 
 SPACES = ("all", "body")
-DEFAULT_SPACE = "body"
+DEFAULT_SPACE = "all"  # the pilot's choice (studies/adaptation.py, docs/adaptation.md)
 # The search's spread (the norm of its standard deviations, as [optimizer] radius_init) in each space.
 DEFAULT_RADIUS = {"all": 0.5, "body": 2.0}
 
@@ -82,7 +82,7 @@ def search_space(name: str, controller: Controller, start: np.ndarray) -> Search
         sizes.append(("scale", 1))
     if not sizes:
         raise UserError(f"{controller.name} has no body-level parameters (no frame to turn, no sinusoids): "
-                        "adapt it in the space all")
+                        "search every parameter instead (space all, decloco adapt --space all)")
     parts, begin = {}, 0
     for part, size in sizes:
         parts[part] = slice(begin, begin + size)

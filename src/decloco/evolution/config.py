@@ -353,10 +353,13 @@ def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool
     if adapt.space not in SPACES:
         raise UserError(f"[adapt] space: unknown search space {adapt.space!r} (known: {', '.join(SPACES)})")
     if adapt.adapting:
+        if len(adapt.start) != config.controller().num_params:
+            raise UserError(f"[adapt] start: {config.run.controller} with {config.run.neighbours} neighbours takes "
+                            f"{config.controller().num_params} parameters, the start has {len(adapt.start)}")
         try:
-            config.search_space()  # the start fits the controller, and the kind has that space
+            config.search_space()  # the kind has that space
         except UserError as error:
-            raise UserError(f"[adapt] start: {error}") from None
+            raise UserError(f"[adapt] space: {error}") from None
     simulation = config.simulation
     check_episode(simulation.seconds, simulation.control_period, "[simulation] seconds", timestep=simulation.timestep)
     if config.fitness.repeats > 1 and config.simulation.perturbation == 0:
@@ -426,12 +429,11 @@ def _checked_bodies(names: tuple[str, ...]) -> tuple[str, ...]:
     files and folders are recorded by absolute path, so a resumed run finds them from anywhere."""
     if not names or not any(name.strip() for name in names):
         raise UserError("[run] bodies must name at least one body")
-    recorded = tuple(name if _is_set_token(name) else str(Path(name).resolve()) for name in names)
     try:
-        body_set(",".join(recorded))
+        body_set(",".join(names))  # checked as typed, so an error names what the user wrote
     except UserError as error:
         raise UserError(f"[run] bodies: {error}") from None
-    return recorded
+    return tuple(name if _is_set_token(name) else str(Path(name).resolve()) for name in names)
 
 
 def _is_set_token(name: str) -> bool:

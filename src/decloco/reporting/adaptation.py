@@ -188,7 +188,7 @@ def goal(method: Method, ceiling: Method | None, held_out: list[str], test: list
 def section(methods: dict[str, Method], pairs: list[tuple[str, str]], ceiling: str | None,
             held_out: list[str], test: list[str], minutes: float, figure: str | None = None) -> list[str]:
     """The report's section "A body it has never seen, after N minutes", as markdown lines."""
-    lines = [f"## A body it has never seen, after {minutes:.0f} minutes", ""]
+    lines = [f"## A body it has never seen, after {minutes:g} minutes", ""]
     lines += ["Each body's median forward displacement dx (m, 6 s) over 16 micro-perturbed RK4 episodes, measured "
               "by the runs themselves: the start (zero-shot) at 0 steps, the search's centre every few "
               "generations, the selected model (best.json) at the end. Steps are the search's physics steps "
@@ -197,7 +197,7 @@ def section(methods: dict[str, Method], pairs: list[tuple[str, str]], ceiling: s
     if figure:
         lines += [f"![Median dx over bodies against physics steps, adapted and from scratch]({figure})", ""]
     lines += ["| method | bodies | zero-shot median dx | final median dx [95 %] | ≥ 0.25 m | ≥ 0.5 m | "
-              "wall time per body (median) |", "|---|---:|---:|---:|---:|---:|---:|"]
+              "wall time per body (median, this study's lanes) |", "|---|---:|---:|---:|---:|---:|---:|"]
     for name, method in methods.items():
         runs = list(method.runs.values())
         zero = [run.curve[0][1] for run in runs if run.source]
@@ -235,7 +235,8 @@ def section(methods: dict[str, Method], pairs: list[tuple[str, str]], ceiling: s
 
 
 def curves_figure(methods: dict[str, Method], path: str | Path) -> None:
-    """Median dx over bodies against physics steps, one line per method, its 95 % band shaded."""
+    """Median dx over bodies against physics steps, one line per method, its 95 % band shaded; the
+    last point (a star) is the selected model, the best of several candidates, the others the centre."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -248,9 +249,10 @@ def curves_figure(methods: dict[str, Method], path: str | Path) -> None:
         points = [interval(list(method.at(budget).values())) for budget in budgets]
         x = np.array(budgets) / 1e6
         axes.plot(x, [p[0] for p in points], marker="o", color=colours[index % 10], label=name)
+        axes.plot(x[-1:], [points[-1][0]], marker="*", markersize=14, color=colours[index % 10], linestyle="")
         axes.fill_between(x, [p[1] for p in points], [p[2] for p in points], color=colours[index % 10], alpha=0.15)
     axes.axhline(0.5, color="0.5", linestyle=":", linewidth=1)
-    axes.set_xlabel("physics steps of the search (millions)")
+    axes.set_xlabel("physics steps of the search (millions); ● the centre, ★ the selected model")
     axes.set_ylabel("median dx over bodies (m, 6 s)")
     axes.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
     figure.tight_layout()
