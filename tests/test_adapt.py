@@ -155,7 +155,7 @@ def test_an_installed_wheel_reaches_the_shipped_models_by_name_without_a_clone(t
 def test_an_adaptation_records_its_start_and_begins_there():
     config = adaptation_config("generalist", "gen-9-0001", sections=TINY)
     start = read_params(shipped_path("generalist"))[1]
-    assert config.adapt.source == "generalist" and config.adapt.space == "body"
+    assert config.adapt.source == "generalist" and config.adapt.space == "all" and config.optimizer.radius_init == 0.5
     assert np.array_equal(config.adapt.start, start)
     assert config.simulation.integrator == "implicitfast" and config.judge.integrator == "rk4"
     assert config.run.controller == "scn0" and config.run.bodies == ("gen-9-0001",)
@@ -209,7 +209,7 @@ def test_a_resumed_adaptation_is_the_uninterrupted_one(adapted):
     (["generalist", "--body", "NOHINGE"], "the body has no hinge"),
     (["generalist", "--body", "gecko", "--generations", "0"], "--generations must be at least 1, got 0"),
     (["generalist", "--body", "gecko", "--radius", "0"], "--radius must be a finite number > 0"),
-    (["cpg.json", "--body", "gecko"], "--space: cpg has no body-level parameters"),
+    (["cpg.json", "--body", "gecko", "--space", "body"], "--space: cpg has no body-level parameters"),
     (["", "--body", "gecko"], "SOURCE is empty"),
     (["generalist", "--body", "gecko,"], "--body: an empty name"),
     (["generalist", "--body", "nosuchbody"], "--body: unknown body 'nosuchbody'"),
