@@ -16,9 +16,11 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # .ci/viewer-deps installs what the viewer's end-to-end test needs, or says in one line why it skips.
+# Two workers, one per core, each running whole files (module fixtures are built once); the 10
+# slowest tests are listed at the end.
 test: setup
 	@bash .ci/viewer-deps
-	MUJOCO_GL=egl $(BIN)/python -m pytest --durations=10
+	MUJOCO_GL=egl $(BIN)/python -m pytest -n 2 --dist loadfile --durations=10
 
 demo: setup
 	MUJOCO_GL=egl $(BIN)/decloco demo
