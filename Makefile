@@ -9,10 +9,10 @@ STAMP := $(VENV)/.installed
 setup: $(STAMP)
 
 # Reinstall only when the project's dependencies change.
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,warp,docs,trackers]'
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[test,warp,docs,trackers]'
 	touch $(STAMP)
 
 # .ci/viewer-deps installs what the viewer's end-to-end test needs, or says in one line why it skips.

@@ -37,6 +37,7 @@ nav:
   - Home: index.md
   - Getting started:
       - Quick start: quick-start.md
+      - Installing: install.md
       - Command line: cli.md
   - Bodies and controllers:
       - Bodies: bodies.md

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 from pathlib import Path
 
@@ -10,6 +11,12 @@ import pytest
 from decloco.cli import main
 
 DATA = Path(__file__).parent / "data"
+
+# Training needs torch, EvoTorch and Ray; the rest of decloco does not (docs/install.md). On a
+# Python without them (the torch-free subset run on Python 3.12) the tests that train skip.
+needs_training = pytest.mark.skipif(
+    any(importlib.util.find_spec(name) is None for name in ("torch", "evotorch", "ray")),
+    reason="trains: needs torch, EvoTorch and Ray, which this Python does not have")
 
 
 @pytest.fixture(scope="session")

@@ -16,6 +16,8 @@ from decloco.bodies.standard import reference_counts
 from decloco.controllers import make_controller
 from decloco.simulation import Engine, SimulationConfig
 
+from conftest import needs_training
+
 NAMES = standard_names()
 
 
@@ -271,6 +273,7 @@ def test_body_sets_expand_in_order_and_refuse_what_names_nothing(tmp_path):
             body_set(bad)
 
 
+@needs_training
 def test_a_run_trains_on_a_generated_set_and_evaluates_it_as_its_training_bodies(run_cli, tmp_path):
     import json as json_module
 
