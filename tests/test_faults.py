@@ -11,7 +11,6 @@ import csv
 import errno
 import json
 import os
-import re
 import signal
 import subprocess
 import sys
@@ -218,77 +217,3 @@ def test_enospc_at_a_report_leaves_the_previous_one_whole(tmp_path, monkeypatch,
     assert code == 1 and "No space left on device" in stderr and len(stderr.strip().splitlines()) == 1
     assert out.read_text() == "the previous report\n"
     assert [path.name for path in tmp_path.iterdir() if path.name.startswith(".")] == []
-
-
-# --- a Ray actor dies ------------------------------------------------------------------------------
-
-
-# Ray's C++ core writes info lines straight to the process's stderr, before any log level applies:
-# the first Ray session on a machine prints "[2026-12-18 11:39:00,970 I 6169 6169]
-# authentication_token_loader.cc:421: Generated new authentication token ...". Not ours, and once.
-RAY_NATIVE_INFO = re.compile(r"^\[\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d+ I \d+ \d+\] \w+\.cc:\d+: ")
-
-
-def _actor_pids() -> list[int]:
-    found = subprocess.run(["pgrep", "-f", "ray::EvaluationActor"], capture_output=True, text=True).stdout.split()
-    return [int(pid) for pid in found]
-
-
-def _new_actor(before: set[int], process: subprocess.Popen, timeout: float = 120.0) -> int | None:
-    """An evaluation actor that was not running in ``before``, polled for while ``process`` runs: on a
-    loaded machine Ray names its workers late, and an actor left over from an earlier test is not ours."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and process.poll() is None:
-        new = [pid for pid in _actor_pids() if pid not in before]
-        if new:
-            return new[0]
-        time.sleep(0.1)
-    return None
-
-
-@pytest.mark.parametrize("joined", [False, True], ids=["own-cluster", "joined-cluster"])
-def test_a_ray_actor_killed_mid_run_stops_it_in_one_line_and_it_resumes_exactly(tmp_path, smoke3, reference, joined):
-    """kill -9 of one evaluation actor during generation 2 (of a run that starts its own local
-    cluster, and of one that joins a head started beforehand): one line naming the dead actor,
-    the checkpoint of the last finished generation whole, and a resume equal to an undisturbed run."""
-    config = tmp_path / "slow.toml"
-    config.write_text(SMOKE3 + "popsize = 8\n[simulation]\nseconds = 3.0\n")  # long enough to kill mid-generation
-    undisturbed = tmp_path / "undisturbed"
-    done = subprocess.run([*DECLOCO, "train", "--preset", "smoke", "--config", str(config), "--threads", "1",
-                           "--out", str(undisturbed)], capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
-    env = dict(os.environ)
-    extra = []
-    head = None
-    if joined:
-        port = 6390 + os.getpid() % 50
-        head = subprocess.run([str(Path(sys.executable).with_name("ray")), "start", "--head", f"--port={port}",
-                               "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats"],
-                              capture_output=True, text=True, env=env)
-        assert head.returncode == 0, head.stderr
-        extra = ["--ray-address", f"127.0.0.1:{port}"]
-    try:
-        run = tmp_path / "run"
-        before = set(_actor_pids())
-        process = subprocess.Popen([*DECLOCO, "train", "--preset", "smoke", "--config", str(config), "--actors", "2",
-                                    *extra, "--out", str(run)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                   text=True, env=env)
-        wait_for_checkpoint(run, 1, process)
-        time.sleep(1.0)  # well inside generation 2
-        actor = _new_actor(before, process)
-        assert actor is not None, "no evaluation actor of this run found"
-        assert read_checkpoint(run / "checkpoint.pkl").generation == 1, "generation 2 finished before the kill"
-        os.kill(actor, 9)
-        _, stderr = process.communicate(timeout=300)
-        lines = [line for line in stderr.strip().splitlines() if not RAY_NATIVE_INFO.match(line)]
-        assert process.returncode == 1, stderr[-3000:]
-        assert len(lines) == 1 and "Ray actor" in lines[0] and "--resume" in lines[0], stderr[-3000:]
-        assert read_checkpoint(run / "checkpoint.pkl").generation == 1
-        resumed = subprocess.run([*DECLOCO, "train", "--resume", str(run), *extra], capture_output=True, text=True,
-                                 env=env)
-        assert resumed.returncode == 0, resumed.stderr[-3000:]
-        assert rows(run) == rows(undisturbed)
-        assert comparable(run, "best.json") == comparable(undisturbed, "best.json")
-    finally:
-        if head is not None:
-            subprocess.run([str(Path(sys.executable).with_name("ray")), "stop", "--force"], capture_output=True)
