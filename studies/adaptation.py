@@ -154,13 +154,13 @@ def zero_shot(phase: str, source: str, body: str) -> float:
     return known[key]
 
 
-def summary(phase: str) -> list[str]:
-    """The report's section on PHASE's finished runs, with its figure: PHASE/summary.md and
-    PHASE/curves.png (docs/adaptation.md quotes them)."""
-    from decloco.reporting.adaptation import curves_figure, read_adaptation, section
+def methods_of(phase: str):
+    """PHASE's finished runs by method (``reporting.adaptation``), each adapted run's curve
+    starting at its zero-shot point."""
+    from decloco.reporting.adaptation import read_adaptation
 
-    folder = ROOT / phase
-    methods = read_adaptation(folder)
+    cache = ROOT / phase / "judged.json"
+    methods = read_adaptation(ROOT / phase, json.loads(cache.read_text()) if cache.is_file() else {})
     if phase == "pilot":  # its runs predate the start as a candidate: zero-shot by decloco evaluate
         for name, method in methods.items():
             source = METHODS[phase][name][0]
@@ -168,11 +168,43 @@ def summary(phase: str) -> list[str]:
                 if source is not None and run.curve[0][0] != 0:
                     method.runs[key] = dataclasses.replace(
                         run, curve=((0, zero_shot(phase, source, run.body)), *run.curve))
-    curves_figure(methods, folder / "curves.png")
-    lines = section(methods, PAIRS[phase], "specialist" if phase == "study" else None,
-                    HELD_OUT if phase == "study" else [], TEST if phase == "study" else [],
-                    minutes=MINUTES[phase], figure="curves.png")
-    (folder / "summary.md").write_text("\n".join(lines) + "\n")
+    return methods
+
+
+def judge(phase: str) -> None:
+    """Re-measure every finished run's best.json on its body: 16 perturbed RK4 episodes of
+    ``decloco evaluate``'s draws (seed 0), independent of the selection's, into PHASE/judged.json."""
+    import decloco
+
+    cache = ROOT / phase / "judged.json"
+    known = json.loads(cache.read_text()) if cache.is_file() else {}
+    for method, body, seed in jobs(phase):
+        key = f"{method}/{body}-s{seed}"
+        path = ROOT / phase / key
+        if key in known or not finished(path):
+            continue
+        report = decloco.evaluate(path, body, repeats=16, threads=1)
+        known[key] = float(report.bodies[body].median("displacement_x")[0])
+        cache.write_text(json.dumps(known, indent=1, sort_keys=True) + "\n")
+
+
+def section_lines(phase: str, figure: str = "curves.png") -> list[str]:
+    """The report's section on PHASE's finished runs (reads the run directories, simulates nothing)."""
+    from decloco.reporting.adaptation import section
+
+    return section(methods_of(phase), PAIRS[phase], "specialist" if phase == "study" else None,
+                   HELD_OUT if phase == "study" else [], TEST if phase == "study" else [],
+                   minutes=MINUTES[phase], figure=figure)
+
+
+def summary(phase: str) -> list[str]:
+    """The section and its figure: PHASE/summary.md and PHASE/curves.png."""
+    from decloco.reporting.adaptation import curves_figure
+
+    judge(phase)
+    curves_figure(methods_of(phase), ROOT / phase / "curves.png")
+    lines = section_lines(phase)
+    (ROOT / phase / "summary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return lines
 
@@ -181,19 +213,23 @@ DOCS = Path(__file__).resolve().parents[1] / "docs"
 BEGIN, END = "<!-- studies/adaptation.py {phase}: begin -->", "<!-- studies/adaptation.py {phase}: end -->"
 
 
+def docs_block(phase: str) -> str:
+    """PHASE's section as docs/adaptation.md holds it: between its markers, headings one level down."""
+    lines = section_lines(phase, figure=f"adaptation/{phase}-curves.png")
+    lines = ["#" + line if line.startswith("## ") else line for line in lines]
+    return "\n".join([BEGIN.format(phase=phase), *lines, END.format(phase=phase)])
+
+
 def publish(phase: str) -> None:
-    """Put PHASE's section (``summary``'s output, headings one level down) and its figure into
-    docs/adaptation.md between its markers, and the figure into docs/adaptation/."""
+    """PHASE's section and figure into docs/adaptation.md (between its markers) and docs/adaptation/."""
     import shutil
 
-    lines = summary(phase)
+    summary(phase)
     (DOCS / "adaptation").mkdir(exist_ok=True)
     shutil.copyfile(ROOT / phase / "curves.png", DOCS / "adaptation" / f"{phase}-curves.png")
-    lines = [("#" + line if line.startswith("## ") else line.replace("(curves.png)", f"(adaptation/{phase}-curves.png)"))
-             for line in lines]
     page = (DOCS / "adaptation.md").read_text()
     begin, end = BEGIN.format(phase=phase), END.format(phase=phase)
-    block = "\n".join([begin, *lines, end])
+    block = docs_block(phase)
     if begin in page:
         page = page[:page.index(begin)] + block + page[page.index(end) + len(end):]
     else:

@@ -288,3 +288,15 @@ def test_the_bootstrap_interval_holds_the_median_and_narrows_with_more_bodies():
     assert large_high - large_low < high - low
     assert abs(large_high - large_low - 2 * 1.96 * 1.2533 * 0.2 / np.sqrt(400)) < 0.02  # the median's normal width
     assert interval([0.4, 0.4, 0.4]) == (0.4, 0.4, 0.4)
+
+
+@pytest.mark.parametrize("phase", ["pilot", "study"])
+def test_the_manuals_adaptation_sections_are_the_committed_runs_own_numbers(phase):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("adaptation_study", ROOT / "studies" / "adaptation.py")
+    driver = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(driver)
+    page = (ROOT / "docs" / "adaptation.md").read_text()
+    assert driver.docs_block(phase) in page  # regenerate with: studies/adaptation.py publish PHASE
+    assert (ROOT / "docs" / "adaptation" / f"{phase}-curves.png").is_file()

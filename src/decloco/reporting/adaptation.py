@@ -6,7 +6,9 @@ themselves measured (docs/adaptation.md):
 
 - at generation 0 of an adaptation, the start (zero-shot): best.json's ``start`` candidate;
 - every ``[run] center_every`` generations, the search's centre (``center_displacement_x``);
-- at the end, the selected model (best.json).
+- at the end, the selected model (best.json). It won among several candidates on the
+  selection's own episodes, so its median there is biased upwards (a winner's curse): where a
+  re-measure on fresh draws is given (``judged``), the end is that instead.
 
 Each point is placed at the physics steps spent to reach it (the search's: popsize x repeats x
 steps per generation). Intervals are percentile bootstrap intervals over bodies (and seeds)
@@ -15,6 +17,7 @@ computed by scipy.stats.bootstrap (10,000 resamples, seed 0).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass, field
@@ -63,8 +66,9 @@ class Method:
         return found
 
 
-def read_adaptation(folder: str | Path) -> dict[str, Method]:
-    """Every finished run of ``folder``/METHOD/BODY-sSEED, by method (folder order)."""
+def read_adaptation(folder: str | Path, judged: dict[str, float] | None = None) -> dict[str, Method]:
+    """Every finished run of ``folder``/METHOD/BODY-sSEED, by method (folder order). judged:
+    "METHOD/BODY-sSEED" -> the selected model's median dx re-measured on fresh episodes."""
     folder = Path(folder)
     if not folder.is_dir():
         raise UserError(f"{folder}: no adaptation study there")
@@ -73,6 +77,10 @@ def read_adaptation(folder: str | Path) -> dict[str, Method]:
         method = Method(method_dir.name)
         for run_dir in sorted(path for path in method_dir.iterdir() if path.is_dir()):
             adapted = _read_run(run_dir)
+            key = f"{method_dir.name}/{run_dir.name}"
+            if adapted is not None and judged is not None and key in judged:
+                adapted = dataclasses.replace(adapted, final=judged[key],
+                                              curve=(*adapted.curve[:-1], (adapted.steps, judged[key])))
             if adapted is not None:
                 method.runs[(adapted.body, adapted.seed)] = adapted
         if method.runs:
@@ -189,9 +197,10 @@ def section(methods: dict[str, Method], pairs: list[tuple[str, str]], ceiling: s
             held_out: list[str], test: list[str], minutes: float, figure: str | None = None) -> list[str]:
     """The report's section "A body it has never seen, after N minutes", as markdown lines."""
     lines = [f"## A body it has never seen, after {minutes:g} minutes", ""]
-    lines += ["Each body's median forward displacement dx (m, 6 s) over 16 micro-perturbed RK4 episodes, measured "
-              "by the runs themselves: the start (zero-shot) at 0 steps, the search's centre every few "
-              "generations, the selected model (best.json) at the end. Steps are the search's physics steps "
+    lines += ["Each body's median forward displacement dx (m, 6 s) over 16 micro-perturbed RK4 episodes: the start "
+              "(zero-shot) at 0 steps and the search's centre every few generations, as the runs measured them; at "
+              "the end the selected model (best.json), re-measured on 16 fresh episodes (`decloco evaluate`'s "
+              "draws, not the ones it was selected on, where it won among 5 candidates). Steps are the search's physics steps "
               "(implicitfast, 1 ms). Intervals: 95 % percentile bootstrap over bodies (scipy.stats.bootstrap, "
               f"{RESAMPLES:,} resamples).", ""]
     if figure:
