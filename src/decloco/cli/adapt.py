@@ -10,7 +10,6 @@ SOURCE is a run directory, a params file, or a shipped model's name (``generalis
 
 from __future__ import annotations
 
-import datetime
 import re
 from pathlib import Path
 
@@ -99,13 +98,10 @@ def _named_after_flag(error: UserError) -> UserError:
 
 def default_adapt_directory(source: str, bodies: list[str]) -> Path:
     """runs/adapt-<source>-<first body>-<time>, made unique if that name is taken."""
+    from decloco.cli.train import unique_run_directory
+
     path = Path(source.rstrip("/"))
     if path.suffix == ".json" and path.stem == "best":  # a run's best.json: the run's name
         path = path.parent
     stem = re.sub(r"[^A-Za-z0-9_.-]+", "-", path.stem or "source")
-    base = Path("runs") / f"adapt-{stem}-{bodies[0]}-{datetime.datetime.now():%Y%m%d-%H%M%S}"
-    path, count = base, 1
-    while path.exists():
-        count += 1
-        path = base.with_name(f"{base.name}-{count}")
-    return path
+    return unique_run_directory(f"adapt-{stem}-{bodies[0]}")

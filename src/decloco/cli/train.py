@@ -124,7 +124,12 @@ def _resumed_trackers(run: Path, logs: list[str]) -> tuple[str, ...]:
 def default_run_directory(preset: str, config_file: Path | None, controller: str) -> Path:
     """runs/<preset or config file>-<controller>-<time>, made unique if that name is taken."""
     stem = config_file.stem if config_file is not None else preset
-    base = Path("runs") / f"{stem}-{controller}-{datetime.datetime.now():%Y%m%d-%H%M%S}"
+    return unique_run_directory(f"{stem}-{controller}")
+
+
+def unique_run_directory(name: str) -> Path:
+    """runs/<name>-<time>, with -2, -3, ... where that is taken."""
+    base = Path("runs") / f"{name}-{datetime.datetime.now():%Y%m%d-%H%M%S}"
     path, count = base, 1
     while path.exists():
         count += 1
