@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from decloco.controllers.networks import Controller
+from decloco.controllers.networks import Controller, _consecutive
 from decloco.errors import UserError
 
 SPACES = ("all", "body")
@@ -83,8 +83,4 @@ def search_space(name: str, controller: Controller, start: np.ndarray) -> Search
     if not sizes:
         raise UserError(f"{controller.name} has no body-level parameters (no frame to turn, no sinusoids): "
                         "search every parameter instead (space all, decloco adapt --space all)")
-    parts, begin = {}, 0
-    for part, size in sizes:
-        parts[part] = slice(begin, begin + size)
-        begin += size
-    return SearchSpace(controller, start, "body", parts)
+    return SearchSpace(controller, start, "body", _consecutive(*sizes))
