@@ -10,7 +10,7 @@ import decloco
 PACKAGE = Path(decloco.__file__).parent
 # Lowest first; a module may import from its own layer and the ones before it.
 LAYERS = (
-    ("errors", "atomic", "userfiles", "data", "presets", "models"),
+    ("errors", "atomic", "userfiles", "portable", "data", "presets", "models"),
     ("bodies", "limits"),
     ("controllers",),
     ("simulation",),

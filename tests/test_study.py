@@ -153,7 +153,7 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
     # The same runs give the same bytes: from the cache (nothing simulated) and simulated afresh.
     first = {p.name: p.read_bytes() for p in (tmp_path / "docs" / "results").iterdir()}
     code, stdout, _ = run_cli("report", str(study_dir / "study.toml"), "--out", str(out), "--models", str(models))
-    assert code == 0 and f"read from {study_dir / 'cache'}, 0 simulated" in stdout
+    assert code == 0 and f"read from {study_dir / 'cache'} (" in stdout and "0 stale), 0 simulated" in stdout
     assert out.read_text() == text
     assert {p.name: p.read_bytes() for p in (tmp_path / "docs" / "results").iterdir()} == first
     code, stdout, _ = run_cli("report", str(study_dir / "study.toml"), "--out", str(out), "--models", str(models),
@@ -305,6 +305,7 @@ def test_the_cache_misses_when_the_mjcf_builder_compiles_another_model(tmp_path,
 
 
 def test_the_cache_misses_when_a_controllers_targets_change(tmp_path, monkeypatch):
+    """No digest of the source decides: the file's checked episode, simulated again, does."""
     from decloco.bodies.geometry import HINGE_RANGE
     from decloco.controllers import SCN
     from decloco.reporting.episode_cache import EpisodeCache
@@ -318,25 +319,71 @@ def test_the_cache_misses_when_a_controllers_targets_change(tmp_path, monkeypatc
         return xp.clip(raw / 2, -HINGE_RANGE, HINGE_RANGE), state
 
     monkeypatch.setattr(SCN, "targets", halved)
-    _cached_spider(cache)
-    assert (cache.hits, cache.misses) == (0, 2)
+    _cached_spider(EpisodeCache(cache.folder))  # a new process's cache object: it checks the file again
+    again = EpisodeCache(cache.folder)
     monkeypatch.undo()
+    _cached_spider(again)  # the file now holds the halved episodes: stale for today's code
+    assert (again.hits, again.misses, again.stale) == (0, 1, 1)
+
+
+def _one_ulp_more(raw, xp=np):
+    return np.nextafter(raw, np.inf)
+
+
+def test_a_change_of_one_ulp_in_the_targets_misses_and_a_refactor_that_keeps_the_bits_hits(tmp_path, monkeypatch):
+    from decloco.bodies.geometry import HINGE_RANGE
+    from decloco.controllers import SCN, networks
+    from decloco.reporting.episode_cache import EpisodeCache
+
+    cache = EpisodeCache(tmp_path / "cache")
+    stored = _cached_spider(cache)
+    original = SCN.targets
+
+    def nudged(self, prepared, state, observation, t, xp=np):
+        raw, state = original(self, prepared, state, observation, t, xp)
+        return xp.clip(_one_ulp_more(raw), -HINGE_RANGE, HINGE_RANGE), state
+
+    monkeypatch.setattr(SCN, "targets", nudged)
+    checked = EpisodeCache(cache.folder)
+    nudged_report = _cached_spider(checked)
+    assert (checked.hits, checked.misses, checked.stale, checked.checked) == (0, 1, 1, 1)
+    assert any(not np.array_equal(values, stored.bodies["spider"].terms[term])  # the check saw a real change
+               for term, values in nudged_report.bodies["spider"].terms.items())
+    monkeypatch.undo()
+    _cached_spider(EpisodeCache(cache.folder))  # today's code again: rewrites the file
+
+    # A refactor: the read-out renamed and written another way, same operations in the same order;
+    # the module's source changed, its bits did not.
+    def read_out_renamed(inputs, weights, xp=np):
+        return networks.portable.contract("ehk,ek->eh", inputs, weights[..., 0], xp=xp)  # same sum, new name
+
+    monkeypatch.setattr(networks, "read_out", read_out_renamed)
+    refactored = EpisodeCache(cache.folder)
+    same = _cached_spider(refactored)
+    assert (refactored.hits, refactored.misses, refactored.stale, refactored.checked) == (1, 0, 0, 1)
+    assert np.array_equal(same.bodies["spider"].terms["displacement_x"], stored.bodies["spider"].terms["displacement_x"])
+
+
+def test_a_file_is_checked_once_per_process_on_the_episode_it_stores(tmp_path):
+    from decloco.reporting.episode_cache import EpisodeCache
+
+    cache = EpisodeCache(tmp_path / "cache")
     _cached_spider(cache)
-    assert (cache.hits, cache.misses) == (1, 2)
-
-
-def test_the_code_digest_ignores_comments_and_docstrings_but_not_code():
-    from decloco.reporting.episode_cache import _normalised
-
-    plain = "def f(x):\n    return x + 1\n"
-    assert _normalised(plain) == _normalised('def f(x):\n    """Add one."""\n    # why\n    return x + 1  # note\n')
-    assert _normalised(plain) != _normalised("def f(x):\n    return x + 2\n")
-    # How an object is shown (a notebook's repr of a Body) never makes an episode; its other methods do.
-    body = "class B:\n    def mass(self):\n        return 1\n"
-    shown = body + "    def __repr__(self):\n        return 'B'\n    def _repr_html_(self):\n        return '<b>'\n"
-    assert _normalised(body) == _normalised(shown)
-    assert _normalised(body) != _normalised(body.replace("return 1", "return 2"))
-    assert _normalised(body) != _normalised(body + "    def __eq__(self, other):\n        return True\n")
+    reader = EpisodeCache(cache.folder)
+    for _ in range(3):
+        _cached_spider(reader)
+    assert (reader.hits, reader.misses, reader.checked) == (3, 0, 1)
+    # A stored episode altered on disk (not what today's code gives) is caught by the check.
+    (path,) = cache.folder.iterdir()
+    with np.load(path) as stored:
+        arrays = {name: stored[name] for name in stored.files}
+    body = next(name for name in arrays if name.startswith("spider|"))
+    arrays[body] = arrays[body].copy()
+    arrays[body][:, -1, 0] += 1e-9
+    np.savez_compressed(path, **arrays)
+    altered = EpisodeCache(cache.folder)
+    _cached_spider(altered)
+    assert (altered.hits, altered.misses, altered.stale) == (0, 1, 1)
 
 
 def test_report_numbers_are_the_runs_re_run(run_cli, study_dir, tmp_path):
@@ -445,17 +492,19 @@ def reproduces_its_record(path: Path) -> bool:
 
 
 def test_a_selected_model_reproduces_its_perturbed_record_and_a_changed_one_does_not(tmp_path):
-    """The check above can fail: the same model with its parameters nudged does not reproduce."""
-    run = Path(__file__).parent.parent / "studies" / "optimizers" / "snes-32x20"
-    assert reproduces_its_record(run / "best.json")
-    document = json.loads((run / "best.json").read_text())
+    """The check above can fail: the same model with its parameters nudged does not reproduce.
+    (A shipped model: runs trained before decloco.portable, such as studies/optimizers/, hold
+    records of the arithmetic they ran on; a chaotic one reproduces only there, benchmarks/RESULTS.md §0.)"""
+    shipped = Path(__file__).parent.parent / "models" / "wave.json"
+    assert reproduces_its_record(shipped)
+    document = json.loads(shipped.read_text())
     document["params"][0] += 0.05
     (tmp_path / "nudged.json").write_text(json.dumps(document))
     assert not reproduces_its_record(tmp_path / "nudged.json")
 
 
 def test_an_evaluations_cache_key_is_the_same_in_every_process():
-    """The key is a pure function of the evaluation, the code and the machine: a process that
+    """The key is a pure function of the evaluation and the arithmetic below decloco: a process that
     has imported torch (and so numpy's BLAS) or not, and any memory layout, gives the same key."""
     import subprocess
     import sys
@@ -464,12 +513,11 @@ def test_an_evaluations_cache_key_is_the_same_in_every_process():
               "if sys.argv[1] == 'torch':\n    import torch\n"
               "from decloco.controllers import make_controller, random_params\n"
               "from decloco.fitness import FitnessConfig\n"
-              "from decloco.reporting.episode_cache import EpisodeCache, code_digest\n"
-              "from decloco.reporting.evaluation import _noise_inputs, _simulate\n"
+              "from decloco.reporting.episode_cache import EpisodeCache\n"
               "from decloco.simulation import SimulationConfig\n"
               "c = make_controller('mlp4')\n"
               "print(EpisodeCache.key(c, random_params(c, 1, 0), SimulationConfig(), FitnessConfig(), repeats=2, "
-              "noise=None, perturb=1e-4, seed=0, code=code_digest(c, _simulate, _noise_inputs)))\n")
+              "noise=None, perturb=1e-4, seed=0))\n")
     keys = {subprocess.run([sys.executable, "-c", script, mode], capture_output=True, text=True, check=True).stdout
             for mode in ("plain", "torch", "plain")}
     assert len(keys) == 1

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from decloco import portable
 from decloco.atomic import atomic_write_text
 from decloco.bodies import geometry as g
 from decloco.bodies.tree import FACE_YAW_DEG, FACES, Body, Module, body_from_tree
@@ -239,7 +240,7 @@ def _grow(rng: np.random.Generator, size: int) -> tuple[dict, int, int]:
         if not faces:
             break
         weights = np.array([
-            (FACE_WEIGHT_HINGE if module.module["type"] == "hinge" else 1.0) * np.exp(DEPTH_PULL * module.depth)
+            (FACE_WEIGHT_HINGE if module.module["type"] == "hinge" else 1.0) * float(portable.exp(DEPTH_PULL * module.depth))
             for module, _ in faces
         ])
         parent, face = faces.pop(rng.choice(len(faces), p=weights / weights.sum()))

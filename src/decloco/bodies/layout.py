@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from decloco import portable
 from decloco.bodies.mjcf import RobotModel
 from decloco.bodies.tree import Body, grid_cells
 
@@ -65,8 +66,8 @@ def hinge_layout(robot: RobotModel) -> HingeLayout:
     for index in range(hinges):
         moved = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"hinge{index}")
         joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"hinge{index}")
-        position[index] = core_rotation.T @ (data.xpos[moved] - data.xpos[core])
-        axis[index] = core_rotation.T @ data.xaxis[joint]
+        position[index] = portable.contract("ji,j->i", core_rotation, data.xpos[moved] - data.xpos[core])
+        axis[index] = portable.contract("ji,j->i", core_rotation, data.xaxis[joint])
         relative = np.empty(4)  # w x y z
         mujoco.mju_mulQuat(relative, core_inverse, data.xquat[moved])
         orientation[index] = [*relative[1:], relative[0]]

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from decloco import portable
 from decloco.bodies import geometry as g
 from decloco.bodies.tree import FACE_YAW_DEG, Body, Module
 
@@ -220,7 +221,8 @@ def _lowest_point(model: mujoco.MjModel, data: mujoco.MjData) -> float:
     for geom in range(model.ngeom):
         if model.geom_type[geom] != mujoco.mjtGeom.mjGEOM_BOX:
             continue
-        corners = (signs * model.geom_size[geom]) @ data.geom_xmat[geom].reshape(3, 3).T + data.geom_xpos[geom]
+        corners = (portable.contract("ck,jk->cj", signs * model.geom_size[geom], data.geom_xmat[geom].reshape(3, 3))
+                   + data.geom_xpos[geom])
         lowest = min(lowest, corners[:, 2].min())
     return float(lowest)
 
@@ -235,7 +237,7 @@ def _attachment(pos: np.ndarray, quat: np.ndarray, face: str):
 def _quat_about(axis, degrees: float) -> np.ndarray:
     """Unit quaternion (w, x, y, z); right angles come out exact so layouts stay on the grid."""
     half = np.deg2rad(degrees) / 2
-    cos, sin = np.cos(half), np.sin(half)
+    cos, sin = float(portable.cos(half)), float(portable.sin(half))
     cos, sin = (round(v) if abs(v - round(v)) < 1e-12 else v for v in (cos, sin))
     return np.array([cos, *(sin * np.asarray(axis, float))])
 

@@ -55,7 +55,8 @@ def report(manifest, output, models, cache, no_cache, threads) -> None:
     for path in written:
         click.echo(f"wrote {path}")
     if cache is not None:
-        click.echo(f"episodes: {cache.hits} body evaluations read from {cache.folder}, {cache.misses} simulated")
+        click.echo(f"episodes: {cache.hits} body evaluations read from {cache.folder} ({cache.checked} files "
+                   f"checked by re-simulating one episode, {cache.stale} stale), {cache.misses} simulated")
     check = goal_check(study.group(study.goal))
     click.echo(f"goal ({study.goal}): {'met' if check.met else 'not met'}")
     generalist = generalist_check(study)

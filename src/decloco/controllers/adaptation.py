@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from decloco import portable
 from decloco.controllers.networks import Controller, _consecutive
 from decloco.errors import UserError
 
@@ -59,7 +60,7 @@ class SearchSpace:
         if "phase" in self.parts:
             params[:, slices["phase"]] += offsets[:, self.parts["phase"]]
         if "scale" in self.parts:
-            params[:, slices["amplitude"]] *= np.exp(offsets[:, self.parts["scale"]])
+            params[:, slices["amplitude"]] *= portable.exp(offsets[:, self.parts["scale"]])
         return params
 
 

@@ -30,6 +30,7 @@ import numpy as np
 
 from decloco.bodies.geometry import HINGE_RANGE
 from decloco.bodies.layout import HingeLayout
+from decloco import portable
 from decloco.errors import UserError
 
 STATE_SIZE = 7  # position (3) + quaternion x y z w (4)
@@ -125,6 +126,12 @@ def input_indices(layout: HingeLayout, neighbours: int) -> np.ndarray:
     return np.concatenate([np.arange(layout.num_hinges)[:, None], layout.neighbours(neighbours)], axis=1)
 
 
+def read_out(x, w, xp=np):
+    """(E x H) every hinge's inputs (E x H x K) times its episode's weights (E x K x 1), in the
+    fixed order of ``portable.contract`` (a matrix product would go to the CPU's BLAS kernel)."""
+    return portable.contract("ehk,ek->eh", x, w[..., 0], xp=xp)
+
+
 def gathered(per_hinge, indices):
     """(E x H x k·F): for each hinge, the F features of the k hinges ``indices`` (H x k) names."""
     episodes, hinges = per_hinge.shape[:2]
@@ -134,7 +141,7 @@ def gathered(per_hinge, indices):
 def turned_vectors(vectors: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """(E x ... x 3) weights w of 3-vectors v read in the core's (or the world's) frame, as
     weights of v read in a frame turned by ``angle`` (E,) about z: w'·v = w·(R(angle)ᵀ v)."""
-    c, s = (f(angle).reshape(-1, *[1] * (vectors.ndim - 2)) for f in (np.cos, np.sin))
+    c, s = (f(angle).reshape(-1, *[1] * (vectors.ndim - 2)) for f in (portable.cos, portable.sin))
     x, y = vectors[..., 0], vectors[..., 1]
     return np.stack([c * x - s * y, s * x + c * y, vectors[..., 2]], axis=-1)
 
@@ -144,7 +151,7 @@ def turned_pose_weights(weights: np.ndarray, angle: np.ndarray) -> np.ndarray:
     weights of the states read in a frame turned by ``angle`` (E,) about z: the position turns as
     in ``turned_vectors``, the orientation q is read as r⁻¹ ⊗ q with r the turn (linear in q)."""
     half = angle.reshape(-1, *[1] * (weights.ndim - 2)) / 2.0
-    hz, hw = -np.sin(half), np.cos(half)  # r⁻¹ = (0, 0, -sin(α/2), cos(α/2))
+    hz, hw = -portable.sin(half), portable.cos(half)  # r⁻¹ = (0, 0, -sin(α/2), cos(α/2))
     qx, qy, qz, qw = (weights[..., 3 + k] for k in range(4))
     quaternion = np.stack([hw * qx + hz * qy, hw * qy - hz * qx, hw * qz - hz * qw, hw * qw + hz * qz], axis=-1)
     return np.concatenate([turned_vectors(weights[..., :3], angle), quaternion], axis=-1)
@@ -153,8 +160,8 @@ def turned_pose_weights(weights: np.ndarray, angle: np.ndarray) -> np.ndarray:
 def fourier_term(parts: dict[str, np.ndarray], num_controls: int) -> np.ndarray:
     """(E x num_controls) the SCN's Σ_i A_i sin(ω_i t + φ_i) at every control step t."""
     t = np.arange(num_controls, dtype=np.float64)
-    return (parts["amplitude"][:, None, :]
-            * np.sin(parts["frequency"][:, None, :] * t[None, :, None] + parts["phase"][:, None, :])).sum(-1)
+    return portable.contract("es,ets->et", parts["amplitude"],
+                             portable.sin(parts["frequency"][:, None, :] * t[None, :, None] + parts["phase"][:, None, :]))
 
 
 @dataclass(frozen=True)
@@ -174,7 +181,7 @@ class SCN(Controller):
 
     def targets(self, prepared, state, observation, t, xp=np):
         x = gathered(observation.hinges, prepared["inputs"])
-        raw = (x @ prepared["w"])[..., 0] + prepared["b"] + prepared["fourier"][:, t : t + 1]
+        raw = read_out(x, prepared["w"], xp) + prepared["b"] + prepared["fourier"][:, t : t + 1]
         return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
 
     turns_frame: ClassVar[bool] = True
@@ -208,8 +215,8 @@ class MLP4(Controller):
 
     def targets(self, prepared, state, observation, t, xp=np):
         x = gathered(observation.hinges, prepared["inputs"])
-        hidden = xp.tanh(x @ prepared["W1"] + prepared["b1"])
-        raw = xp.tanh((hidden @ prepared["w2"])[..., 0] + prepared["b2"]) * HINGE_RANGE
+        hidden = portable.tanh(portable.contract("ehk,ekn->ehn", x, prepared["W1"], xp=xp) + prepared["b1"], xp)
+        raw = portable.tanh(read_out(hidden, prepared["w2"], xp) + prepared["b2"], xp) * HINGE_RANGE
         return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
 
     turns_frame: ClassVar[bool] = True
@@ -245,7 +252,7 @@ class WaveSCN(SCN):
         """The Fourier term now differs per hinge: (episodes x num_controls x hinges)."""
         parts = self.split(params)
         place = layout.position / POSITION_SCALE  # (H, 3)
-        gain = 1.0 + parts["gain"].reshape(-1, self.sinusoids, 3) @ place.T
+        gain = 1.0 + portable.contract("esk,hk->esh", parts["gain"].reshape(-1, self.sinusoids, 3), place)
         fourier = self.travelling(parts, place, parts["amplitude"][:, :, None] * gain, num_controls)
         return {"inputs": input_indices(layout, self.neighbours), "w": parts["w"][:, :, None].copy(),
                 "b": parts["b"], "fourier": fourier}, {}
@@ -254,17 +261,17 @@ class WaveSCN(SCN):
                    num_controls: int) -> np.ndarray:
         """(E x num_controls x H) Σ_i amplitude_ij sin(ω_i t + φ_i + k_i·p_j): the travelling
         sinusoids with per-hinge amplitudes (E x S x H), at every control step t."""
-        shift = parts["wave"].reshape(-1, self.sinusoids, 3) @ place.T  # (E, S, H)
+        shift = portable.contract("esk,hk->esh", parts["wave"].reshape(-1, self.sinusoids, 3), place)  # (E, S, H)
         t = np.arange(num_controls, dtype=np.float64)[None, :, None]
         fourier = np.zeros((len(shift), num_controls, len(place)))
         for i in range(self.sinusoids):  # one sinusoid at a time: (E x T x H), never (E x T x S x H)
-            fourier += amplitude[:, i, None, :] * np.sin(parts["frequency"][:, i, None, None] * t
-                                                         + parts["phase"][:, i, None, None] + shift[:, i, None, :])
+            fourier += amplitude[:, i, None, :] * portable.sin(parts["frequency"][:, i, None, None] * t
+                                                               + parts["phase"][:, i, None, None] + shift[:, i, None, :])
         return fourier
 
     def targets(self, prepared, state, observation, t, xp=np):
         x = gathered(observation.hinges, prepared["inputs"])
-        raw = (x @ prepared["w"])[..., 0] + prepared["b"] + prepared["fourier"][:, t]
+        raw = read_out(x, prepared["w"], xp) + prepared["b"] + prepared["fourier"][:, t]
         return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
 
     def turned(self, params, angle):
@@ -284,8 +291,8 @@ GLOBAL_SIZE = 8  # the core's velocity in its heading frame (3), angular velocit
 def heading(core, xp=np):
     """(cos ψ, sin ψ), each (E,): the core's heading ψ, the yaw of its x axis in the world plane."""
     qx, qy, qz, qw = core[:, 3], core[:, 4], core[:, 5], core[:, 6]
-    yaw = xp.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-    return xp.cos(yaw), xp.sin(yaw), yaw
+    yaw = portable.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz), xp)
+    return portable.cos(yaw, xp), portable.sin(yaw, xp), yaw
 
 
 def in_heading_frame(observation: Observation, xp=np):
@@ -298,7 +305,7 @@ def in_heading_frame(observation: Observation, xp=np):
     px = c * relative[..., 0] + s * relative[..., 1]
     py = -s * relative[..., 0] + c * relative[..., 1]
     # q_heading⁻¹ ⊗ q: q_heading⁻¹ = (0, 0, -sin(ψ/2), cos(ψ/2)) in [x, y, z, w]
-    hz, hw = -xp.sin(yaw / 2.0)[:, None], xp.cos(yaw / 2.0)[:, None]
+    hz, hw = -portable.sin(yaw / 2.0, xp)[:, None], portable.cos(yaw / 2.0, xp)[:, None]
     bx, by, bz, bw = hinges[..., 3], hinges[..., 4], hinges[..., 5], hinges[..., 6]
     local = xp.stack([px, py, relative[..., 2], hw * bx - hz * by, hw * by + hz * bx, hw * bz + hz * bw,
                       hw * bw - hz * bz], -1)
@@ -333,7 +340,7 @@ class GlobalSCN(SCN):
     def targets(self, prepared, state, observation, t, xp=np):
         local, broadcast = in_heading_frame(observation, xp)
         x = gathered(local, prepared["inputs"])
-        raw = ((x @ prepared["w"])[..., 0] + (broadcast[:, None, :] @ prepared["u"])[..., 0]
+        raw = (read_out(x, prepared["w"], xp) + read_out(broadcast[:, None, :], prepared["u"], xp)
                + prepared["b"] + prepared["fourier"][:, t : t + 1])
         return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
 
@@ -379,8 +386,8 @@ class CPG(Controller):
         """(E x Q) the shared network's weight for each query (Q x 7)."""
         parts = self.split(params)
         W1 = parts["W1"].reshape(-1, self.hidden, CPG_QUERY_SIZE)
-        hidden = np.tanh(np.einsum("ehq,nq->enh", W1, queries))
-        return np.einsum("enh,eh->en", hidden, parts["w2"]) + parts["b2"]
+        hidden = portable.tanh(portable.contract("ehq,nq->enh", W1, queries))
+        return portable.contract("enh,eh->en", hidden, parts["w2"]) + parts["b2"]
 
     def prepare(self, params, layout, num_controls):
         hinges, grid = layout.num_hinges, layout.grid.astype(np.float64)
@@ -400,10 +407,13 @@ class CPG(Controller):
 
     def targets(self, prepared, state, observation, t, xp=np):
         W, x, dt = prepared["W"], state["cpg"], CPG_DT
-        a1 = (W @ x[..., None])[..., 0]
-        a2 = (W @ (x + dt / 2 * a1)[..., None])[..., 0]
-        a3 = (W @ (x + dt / 2 * a2)[..., None])[..., 0]
-        a4 = (W @ (x + dt * a3)[..., None])[..., 0]
+        def product(v):
+            return portable.contract("eij,ej->ei", W, v, xp=xp)
+
+        a1 = product(x)
+        a2 = product(x + dt / 2 * a1)
+        a3 = product(x + dt / 2 * a2)
+        a4 = product(x + dt * a3)
         x = xp.clip(x + dt / 6 * (a1 + 2 * (a2 + a3) + a4), -1.0, 1.0)
         hinges = x.shape[1] // 2
         return xp.clip(x[:, :hinges] * HINGE_RANGE, -HINGE_RANGE, HINGE_RANGE), {"cpg": x}

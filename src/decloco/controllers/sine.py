@@ -8,6 +8,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from decloco import portable
 from decloco.bodies.geometry import HINGE_RANGE
 from decloco.bodies.layout import HingeLayout
 from decloco.controllers.networks import Observation
@@ -39,5 +40,5 @@ class SineGait:
         if t == 0:
             return np.zeros((episodes, hinges)), state
         phases = 2.0 * math.pi * np.arange(hinges) / hinges
-        row = self.amplitude * np.sin(2.0 * math.pi * self.frequency_hz * t / self.control_hz + phases)
+        row = self.amplitude * portable.sin(2.0 * math.pi * self.frequency_hz * t / self.control_hz + phases)
         return np.tile(np.clip(row, -HINGE_RANGE, HINGE_RANGE), (episodes, 1)), state

@@ -12,7 +12,7 @@ from typing import ClassVar
 import numpy as np
 
 from decloco.bodies.geometry import HINGE_RANGE
-from decloco.controllers.networks import POSITION_SCALE, Controller, WaveSCN, gathered, heading
+from decloco.controllers.networks import POSITION_SCALE, Controller, WaveSCN, gathered, heading, read_out
 
 
 @dataclass(frozen=True)
@@ -42,7 +42,7 @@ class SteerSCN(WaveSCN):
     def targets(self, prepared, state, observation, t, xp=np):
         _, sin, _ = heading(observation.core, xp)
         x = gathered(observation.hinges, prepared["inputs"])
-        raw = ((x @ prepared["w"])[..., 0] + prepared["b"] + prepared["fourier"][:, t]
+        raw = (read_out(x, prepared["w"], xp) + prepared["b"] + prepared["fourier"][:, t]
                + sin[:, None] * prepared["steering"][:, t])
         return xp.clip(raw, -HINGE_RANGE, HINGE_RANGE), state
 

@@ -2,42 +2,45 @@
 
 A study's report re-runs every run's best solution on dozens of bodies, 16 episodes each: tens
 of millions of physics steps. Adding a group or a seed should not pay for the others again. A
-body's episodes are a pure function of what the key holds, and do not depend on the other
-bodies evaluated with them (``evaluation``: draws from seed, repeat and body name). The key is
-built from what the episodes really depend on, so a stale entry cannot be served:
+body's episodes are a pure function of the evaluation, and do not depend on the other bodies or
+solutions evaluated with them (``evaluation``: draws from seed, repeat and body name; every
+controller's arithmetic is ``decloco.portable``'s, which gives an episode the same bits alone
+or in any batch).
 
-- the evaluation: the controller kind and its parameters, the simulation and fitness settings,
-  the repeats and their perturbation, the seed, the MuJoCo version;
-- the code that makes episodes (``code_digest``): the engines, the perturbation draws, the
-  fitness, the MJCF builder and the hinge layout, read as their syntax trees without comments
-  or docstrings, plus every method of the controller's own classes and the evaluation's
-  simulate step, taken from the live objects;
-- per body (``body_key``): its name, a digest of its tree, and a digest of the exact compiled
-  model the engine steps (MuJoCo's binary model of ``build_model`` with these settings), so a
-  changed friction, mass or solver option is another body;
-- the machine's arithmetic (``machine``): numpy's version, the CPU features its loops dispatch
-  on, and the BLAS library and kernel family it runs. The same code gives other last bits on
-  another CPU (measured: MLP-4's batched matrix products on an AVX-512 machine's OpenBLAS kernel
-  against this AMD EPYC's), and a chaotic episode turns last bits into centimetres.
+**The key is what the evaluation is**: the controller kind, its sizes and parameters, the
+simulation and fitness settings, the repeats and their perturbation, the seed, and what the
+arithmetic below decloco is (``arithmetic``: MuJoCo's version, and the C library's math, whose
+FMA variants of sin, exp, pow ... glibc chooses by the CPU). Per body (``body_key``): its name,
+a digest of its tree, and a digest of the exact compiled model the engine steps, so a changed
+friction, mass or solver option is another body. The key holds no digest of decloco's source
+and nothing of numpy's CPU features or BLAS kernel: the episodes do not depend on them
+(``tests/test_portable.py``).
+
+**The code is checked by the episodes themselves**: the first time a process reads a file, it
+re-simulates one of the file's episodes (the last solution's first repeat, on the first body
+asked for) and compares every term bit for bit. A chaotic episode is the most sensitive
+detector of a change in the arithmetic: a change of one ulp in any target changes its bits,
+while a comment, a rename or a refactor that keeps the bits does not. A file whose episode
+differs is stale: it is simulated again and rewritten whole. What the check cannot see is a
+change that leaves that episode alone but not others (one that acts only on some bodies, or
+only on later repeats): a change of that kind must bump ``FORMAT``.
 
 Each evaluation's key names one file, ``KEY.npz``, holding every body it has seen: one array
 ``BODY|TREE|MODEL`` per body (terms x solutions x repeats, float64) and the term names and
 dtypes. Files are written whole (``atomic``); a file that does not read back is ignored and
-rewritten. ``hits`` and ``misses`` count the bodies read and simulated.
+rewritten. ``hits`` and ``misses`` count the bodies read and simulated, ``checked`` the episodes
+re-simulated to check files, ``stale`` the files whose episode came out otherwise.
 """
 
 from __future__ import annotations
 
-import ast
-import dataclasses
 import functools
 import hashlib
-import importlib
-import inspect
 import io
 import json
-import textwrap
+import platform
 import zipfile
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
@@ -51,88 +54,23 @@ from decloco.controllers import Controller
 from decloco.fitness import FitnessConfig
 from decloco.simulation import SimulationConfig
 
-FORMAT = 2  # 2: keys hold the code and compiled-model digests
-# The modules whose code decides what an episode gives (reporting's own simulate step is added
-# by ``evaluation``, the controller's classes from the object itself).
-EPISODE_MODULES = (
-    "decloco.bodies.geometry", "decloco.bodies.mjcf", "decloco.bodies.layout", "decloco.bodies.tree",
-    "decloco.controllers.networks", "decloco.simulation.engine", "decloco.simulation.warp_engine",
-    "decloco.simulation.perturbation", "decloco.fitness",
-)
-
-
-def _normalised(source: str) -> str:
-    """The syntax tree of ``source`` without docstrings and without methods that only describe an
-    object (``__repr__``, ``__str__``, ``_repr_*_``): comments, layout and how a notebook shows
-    a body never change it."""
-    tree = ast.parse(textwrap.dedent(source))
-    for node in ast.walk(tree):
-        if isinstance(node, ast.ClassDef):
-            node.body = [item for item in node.body if not _describes(item)] or [ast.Pass()]
-        body = getattr(node, "body", None)
-        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
-                and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
-                and isinstance(body[0].value.value, str)):
-            node.body = body[1:] or [ast.Pass()]
-    return ast.dump(tree)
-
-
-def _describes(item: ast.stmt) -> bool:
-    return isinstance(item, ast.FunctionDef) and (item.name in ("__repr__", "__str__")
-                                                  or (item.name.startswith("_repr_") and item.name.endswith("_")))
+FORMAT = 3  # 3: keyed by what an evaluation is, checked by re-simulating one episode (no source digest)
 
 
 @functools.lru_cache(maxsize=None)
-def _module_digest(name: str) -> str:
-    module = importlib.import_module(name)
-    return hashlib.sha256(_normalised(Path(module.__file__).read_text()).encode()).hexdigest()
-
-
-def _object_source(thing) -> str | None:
-    """The normalised source of a function, or None where there is none to read (a builtin, or
-    a dataclass's generated __init__ and __eq__, which its fields already describe). Never a
-    repr: a code object's repr holds its address, which differs from process to process."""
-    try:
-        return _normalised(inspect.getsource(thing))
-    except (OSError, TypeError):
-        return None
-
-
-def code_digest(controller, *functions) -> str:
-    """A digest of the code that produces episodes: ``EPISODE_MODULES``, every method and class
-    attribute defined on the controller's classes (its MRO, so a subclass or a patched method
-    counts), and ``functions`` (the caller's own simulate step)."""
-    parts = [_module_digest(name) for name in EPISODE_MODULES]
-    for cls in type(controller).__mro__:
-        if cls is object:
-            continue
-        for attribute, value in sorted(vars(cls).items()):
-            if callable(value) or isinstance(value, (property, staticmethod, classmethod)):
-                source = _object_source(getattr(value, "fget", value))
-                if source is not None:
-                    parts.append(f"{cls.__qualname__}.{attribute}:{source}")
-            elif not attribute.startswith("__"):
-                parts.append(f"{cls.__qualname__}.{attribute}={value!r}")
-        fields = getattr(cls, "__dataclass_fields__", {})
-        parts += [f"{cls.__qualname__} field {name}: "
-                  f"{'required' if field.default is dataclasses.MISSING else repr(field.default)}"
-                  for name, field in sorted(fields.items())]
-    parts += [_object_source(function) or repr(function) for function in functions]
-    return hashlib.sha256("\n".join(parts).encode()).hexdigest()
-
-
-@functools.lru_cache(maxsize=None)
-def machine() -> dict:
-    """What the same code may compute differently on another machine (module docstring)."""
-    from numpy._core._multiarray_umath import __cpu_features__
-    from threadpoolctl import threadpool_info
-
-    np.ones((2, 2)) @ np.ones((2, 2))  # numpy loads its BLAS on first use: it must be listed either way
-    blas = sorted(f"{info.get('internal_api')} {info.get('version')} {info.get('architecture')}"
-                  for info in threadpool_info() if info.get("user_api") == "blas"
-                  and "numpy" in str(info.get("filepath", "")))  # numpy's own, not torch's
-    return {"numpy": np.__version__, "cpu": sorted(name for name, on in __cpu_features__.items() if on),
-            "blas": blas}
+def arithmetic() -> dict:
+    """What below decloco may compute an episode differently (docs/install.md, "Across machines"): MuJoCo's build,
+    and the C library's math, which MuJoCo calls for sin, cos, exp, pow, atan2 ... and whose
+    variant glibc picks by the CPU (the FMA one wherever the CPU has FMA and AVX2, as every x86-64
+    CPU since 2013 has; measured: MuJoCo's episodes differ between the two)."""
+    libc, version = platform.libc_ver()
+    flags = set()
+    info = Path("/proc/cpuinfo")
+    if info.exists():
+        flags = {flag for line in info.read_text().splitlines() if line.startswith("flags")
+                 for flag in line.split(":", 1)[1].split()}
+    variant = "fma" if {"fma", "avx2"} <= flags else "no-fma" if flags else platform.machine()
+    return {"mujoco": mujoco.__version__, "libm": f"{libc or platform.system()} {version} {variant}".strip()}
 
 
 def model_digest(body: Body, simulation: SimulationConfig) -> str:
@@ -157,14 +95,16 @@ class EpisodeCache:
         self.folder = Path(folder)
         self.hits = 0  # bodies served from disk
         self.misses = 0  # bodies simulated and stored
+        self.checked = 0  # episodes re-simulated to check a file
+        self.stale = 0  # files whose checked episode came out otherwise
+        self._verdicts: dict[str, bool] = {}  # key -> its file's episode checked out, in this process
 
     @staticmethod
     def key(controller: Controller, params: np.ndarray, simulation: SimulationConfig, fitness: FitnessConfig,
-            *, repeats: int, noise: float | None, perturb: float | None, seed: int, code: str) -> str:
-        """The digest naming one evaluation's file: everything its episodes depend on but the body
-        (``code``: ``code_digest`` of the controller and the caller's simulate step)."""
+            *, repeats: int, noise: float | None, perturb: float | None, seed: int) -> str:
+        """The digest naming one evaluation's file: what the evaluation is, but the body."""
         description = json.dumps({
-            "format": FORMAT, "mujoco": mujoco.__version__, "code": code, "machine": machine(),
+            "format": FORMAT, **arithmetic(),
             "controller": controller.name, **controller.sizes(),
             "params": hashlib.sha256(np.ascontiguousarray(params, np.float64).tobytes()).hexdigest(),
             "shape": list(params.shape), "simulation": asdict(simulation), "fitness": asdict(fitness),
@@ -172,10 +112,15 @@ class EpisodeCache:
         }, sort_keys=True)
         return hashlib.sha256(description.encode()).hexdigest()[:24]
 
-    def load(self, key: str, bodies: list[Body], simulation: SimulationConfig) -> dict[str, dict[str, np.ndarray]]:
-        """Body name -> term -> array for those of ``bodies`` stored under ``key``."""
+    def load(self, key: str, bodies: list[Body], simulation: SimulationConfig,
+             check: Callable[[Body], dict[str, np.ndarray]] | None = None) -> dict[str, dict[str, np.ndarray]]:
+        """Body name -> term -> array for those of ``bodies`` stored under ``key``.
+
+        check: ``check(body)`` re-simulates the last solution's first repeat on ``body`` (term ->
+        1 x 1 array); the first time this process reads the file it is called on the first body
+        found, and a file whose episode differs in any bit is stale: nothing of it is served."""
         stored = self._read(key)
-        if not stored:
+        if not stored or self._verdicts.get(key) is False:
             return {}
         names, dtypes = stored.pop("terms").tolist(), stored.pop("dtypes").tolist()
         found = {}
@@ -183,6 +128,16 @@ class EpisodeCache:
             stack = stored.get(body_key(body, simulation))
             if stack is not None:
                 found[body.name] = {name: stack[index].astype(dtypes[index]) for index, name in enumerate(names)}
+        if found and check is not None and key not in self._verdicts:
+            body = next(body for body in bodies if body.name in found)
+            again = check(body)
+            self.checked += 1
+            self._verdicts[key] = sorted(again) == names and all(
+                np.array_equal(np.asarray(again[name], np.float64)[0, 0], stack_value, equal_nan=True)
+                for name, stack_value in ((name, found[body.name][name].astype(np.float64)[-1, 0]) for name in names))
+            if not self._verdicts[key]:
+                self.stale += 1
+                return {}
         self.hits += len(found)
         return found
 
@@ -190,7 +145,7 @@ class EpisodeCache:
         """Add each (body, its terms) to the file of ``key`` (rewritten whole)."""
         if not bodies:
             return
-        arrays = self._read(key)
+        arrays = self._read(key) if self._verdicts.get(key) is not False else {}  # a stale file starts again
         first = bodies[0][1]
         names = sorted(first)
         if arrays and arrays["terms"].tolist() != names:

@@ -20,13 +20,14 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from decloco import portable
 from decloco.bodies import TRAIN_BODIES, Body, body_set, build_model, role
 from decloco.bodies.sets import body_names
 from decloco.controllers import Controller
 from decloco.errors import UserError
 from decloco.fitness import FITNESS_TERMS, FitnessConfig, evaluate, solution_fitness
 from decloco.limits import check_batch
-from decloco.reporting.episode_cache import EpisodeCache, code_digest
+from decloco.reporting.episode_cache import EpisodeCache
 from decloco.reporting.statistics import GroupComparison, compare_groups, generalisation_ratio
 from decloco.simulation import SimulationConfig, make_engine
 from decloco.simulation.perturbation import episode_perturbations
@@ -205,8 +206,13 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
     check_batch(len(params) * repeats, simulation.num_controls, [body.num_hinges for body in bodies],
                 copies=1 if noise is None and perturb is None else 2)
     key = cache.key(controller, params, simulation, fitness, repeats=repeats, noise=noise, perturb=perturb,
-                    seed=seed, code=code_digest(controller, _simulate, _noise_inputs)) if cache is not None else ""
-    stored = cache.load(key, list(bodies), simulation) if cache is not None else {}
+                    seed=seed) if cache is not None else ""
+
+    def check(body: Body) -> dict[str, np.ndarray]:
+        """The cache's check of a stored file: the last solution's first repeat, simulated again."""
+        return _simulate(controller, params[-1:], [body], simulation, fitness, 1, noise, perturb, seed, 1)[body.name]
+
+    stored = cache.load(key, list(bodies), simulation, check) if cache is not None else {}
     simulated = _simulate(controller, params, [body for body in bodies if body.name not in stored],
                           simulation, fitness, repeats, noise, perturb, seed, threads)
     if cache is not None:
@@ -255,7 +261,7 @@ def _simulate(controller: Controller, params: np.ndarray, bodies: Sequence[Body]
         name = robot.body.name
         episodes, shaped = evaluation.episodes[name], dict(evaluation.per_episode[name])
         moved = episodes.core_end - np.broadcast_to(episodes.core_start, episodes.core_end.shape)
-        shaped["displacement_xy"] = np.hypot(moved[:, 0], moved[:, 1]).reshape(solutions, repeats)
+        shaped["displacement_xy"] = portable.hypot(moved[:, 0], moved[:, 1]).reshape(solutions, repeats)
         shaped["speed"] = shaped["displacement_x"] / seconds
         simulated[name] = shaped
     return simulated
@@ -268,7 +274,7 @@ def yawed_state(state: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     height, and hence the contact with the ground, is unchanged."""
     out = np.tile(state, (len(yaw), 1))
     half = np.asarray(yaw, dtype=np.float64) / 2
-    w1, z1 = np.cos(half), np.sin(half)
+    w1, z1 = portable.cos(half), portable.sin(half)
     w2, x2, y2, z2 = (state[4 + i] for i in range(4))
     out[:, 4] = w1 * w2 - z1 * z2
     out[:, 5] = w1 * x2 - z1 * y2
