@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup test demo docs clean
+.PHONY: setup test demo docs clean wheel-check
 
 setup: $(STAMP)
 
@@ -24,6 +24,10 @@ test: setup
 
 demo: setup
 	MUJOCO_GL=egl $(BIN)/decloco demo
+
+# The built wheel in a clean venv, with no clone beside it: bodies, evaluate, demo (a few minutes).
+wheel-check: setup
+	bash .ci/wheel-check
 
 # The manual (mkdocs.yml, docs/) as HTML in site/; any warning (a broken link or anchor) fails it.
 docs: setup
