@@ -88,3 +88,27 @@ def test_scaling_threads_go_in_powers_of_two_up_to_the_cores():
     assert scaling_threads(2) == [1, 2]
     assert scaling_threads(6) == [1, 2, 4, 6]
     assert scaling_threads(8) == [1, 2, 4, 8]
+
+
+def test_bench_preset_times_its_search_physics_against_rk4_on_the_same_episodes(run_cli):
+    import json
+
+    import numpy as np
+
+    code, stdout, _ = run_cli("bench", "--preset", "adapt", "--episodes", "3", "--seconds", "0.2", "--threads", "1",
+                              "--pairs", "3", "--json")
+    assert code == 0
+    document = json.loads(stdout)
+    search, rk4 = document["search"], document["rk4"]
+    assert (document["preset"], document["controller"]) == ("adapt", "scn0")  # the preset's own kind
+    assert search["physics"] == "implicitfast, 1 ms" and rk4["physics"] == "rk4, 1 ms"
+    assert search["control_period_steps"] == rk4["control_period_steps"] == 17
+    assert len(search["wall_s"]) == len(rk4["wall_s"]) == 3  # interleaved rounds, one of each per round
+    ratios = [r / s for r, s in zip(rk4["wall_s"], search["wall_s"])]
+    assert document["search_vs_rk4"] == float(np.median(ratios)) and rk4["vs_first"] == 1.0
+    assert search["simulated_s_per_core_s"] == 3 * 0.2 / float(np.median(search["wall_s"]))
+
+
+def test_bench_preset_refuses_an_unknown_preset_in_one_line(run_cli):
+    code, _, stderr = run_cli("bench", "--preset", "nonsense")
+    assert code != 0 and "nonsense" in stderr and "Traceback" not in stderr

@@ -298,3 +298,51 @@ def batch_sweep(robots: list[RobotModel], config: SimulationConfig, worlds: list
             rows.append({"worlds_per_body": count, "steps_per_s": rate, "wall_s": walls, "first_run_s": first,
                          "diverged": diverged, "paper_experiment_hours": PAPER_STEPS / rate / 3600})
     return rows
+
+
+def physics_ladder(body, settings, controller: Controller, params: np.ndarray, *, threads: int,
+                   pairs: int = 3) -> list[dict]:
+    """The same episodes (``params`` from rest on ``body``) under each of ``settings`` (their
+    integrator, timestep and control period), timed in interleaved rounds: every round runs each
+    setting once, so a burst of load on a shared machine hits all of them. One untimed run of
+    each first. Per setting: its physics in words, its physics steps per episode, simulated seconds
+    per core-second (episodes x seconds / (the median wall time x threads)), the wall times, the
+    episodes that diverged, and ``vs_first``: the median over rounds of the first setting's wall
+    time over this one's (the first is the reference, RK4 at 1 ms for the ladder)."""
+    from decloco.bodies import build_model
+
+    if pairs < 1:
+        raise UserError(f"the ladder needs at least 1 round, got {pairs}")
+    params = np.atleast_2d(params)
+    engines = [make_engine([build_model(body, **config.model_options())], config, threads, backend="mujoco")
+               for config in settings]
+    walls: list[list[float]] = [[] for _ in settings]
+    diverged = []
+    try:
+        for engine in engines:
+            diverged.append(int(np.count_nonzero(engine.run(controller, params)[0].diverged)))
+        for _ in range(pairs):
+            for index, engine in enumerate(engines):
+                began = time.perf_counter()
+                engine.run(controller, params)
+                walls[index].append(time.perf_counter() - began)
+    finally:
+        for engine in engines:
+            engine.close()
+    rows = []
+    for config, wall, bad in zip(settings, walls, diverged):
+        rows.append({
+            "physics": config.physics, "control_period_steps": config.control_period, "steps_per_episode": config.steps,
+            "simulated_s_per_core_s": len(params) * config.seconds / (float(np.median(wall)) * threads),
+            "wall_s": wall, "diverged": bad,
+            "vs_first": float(np.median([first / mine for first, mine in zip(walls[0], wall)])),
+        })
+    return rows
+
+
+def rk4_like(config: SimulationConfig) -> SimulationConfig:
+    """``config`` on the paper's physics: RK4 at 1 ms, the same control period in seconds."""
+    from dataclasses import replace
+
+    return replace(config, integrator="rk4", timestep=0.001,
+                   control_period=round(config.control_period * config.timestep / 0.001))

@@ -11,7 +11,9 @@ from rich.table import Table
 
 from decloco.bodies import build_model, resolve_body
 from decloco.benchmark import (MIN_PAIRS, PAPER_STEPS, SCALING_EPISODES, SWEEP_WORLDS, WORKLOADS, PairedTiming,
-                               batch_sweep, run_bench)
+                               batch_sweep, physics_ladder, rk4_like, run_bench)
+from decloco.controllers import make_controller, random_params
+from decloco.evolution.config import PRESETS, load_config
 from decloco.cli.options import SECONDS, SEED, IntRange, backend_options, threads_option
 from decloco.errors import UserError
 from decloco.limits import MAX_PAIRS, MAX_POPSIZE, check_episode, check_memory
@@ -39,12 +41,19 @@ def register(cli: click.Group) -> None:
 @backend_options
 @click.option("--batches", default=",".join(map(str, SWEEP_WORLDS)), show_default=True, metavar="N,N,...",
               help="With --backend warp: episodes per batch to time, comma-separated.")
+@click.option("--preset", type=click.Choice(PRESETS), default=None,
+              help="Time this preset's search physics against RK4 at 1 ms on the same episodes, interleaved "
+                   "(--json: search_vs_rk4, the ratio of simulated seconds per core-second).")
 def bench(as_json, episodes, threads, seconds, body, workload, pairs, scaling, seed, no_torque_limit, backend,
-          warp_device, batches) -> None:
+          warp_device, batches, preset) -> None:
     """Physics steps per second of the closed-loop engine and of MuJoCo's open-loop rollout
     replaying the same episodes (same body, controls, start states and threads), interleaved.
     With --backend warp: steps per second of MuJoCo Warp against the batch size, and the paper's
-    experiment projected from them."""
+    experiment projected from them. With --preset: that preset's search physics against RK4."""
+    if preset is not None:
+        _bench_preset(preset, body, episodes, threads or default_threads(), seconds, pairs, seed,
+                      not no_torque_limit, as_json)
+        return
     robot = build_model(resolve_body(body), torque_limited=not no_torque_limit)
     if backend == "warp":
         _bench_warp(robot, seconds, batches, warp_device or "cuda", seed, pairs, as_json)
@@ -85,6 +94,38 @@ def bench(as_json, episodes, threads, seconds, body, workload, pairs, scaling, s
     if report.threads_scaling:
         out.print(_table(f"scaling with threads ({episodes} episodes)", report.threads_scaling))
         out.print(_table(f"scaling with episodes ({threads} threads)", report.episodes_scaling))
+
+def _bench_preset(name: str, body: str, episodes: int, threads: int, seconds: float, pairs: int, seed: int,
+                  torque_limited: bool, as_json: bool) -> None:
+    """The preset's search physics (its [simulation] integrator, timestep and control period)
+    against RK4 at 1 ms with the same control period in seconds: the preset's controller kind,
+    ``episodes`` random solutions from rest, the same on both, timed in interleaved rounds."""
+    from dataclasses import replace
+
+    config = load_config(preset=name)
+    search = replace(config.simulation, seconds=seconds, torque_limited=torque_limited, perturbation=0.0,
+                     backend="mujoco")
+    check_episode(seconds, search.control_period, "--seconds", timestep=search.timestep)
+    run = config.run
+    controller = make_controller(run.controller, neighbours=run.neighbours, sinusoids=run.sinusoids, hidden=run.hidden)
+    params = random_params(controller, episodes, seed)
+    rk4, searched = physics_ladder(resolve_body(body), [rk4_like(search), search], controller, params,
+                                   threads=threads, pairs=max(pairs, MIN_PAIRS))
+    document = {"preset": name, "body": body, "controller": controller.name, "episodes": episodes, "threads": threads,
+                "seconds": seconds, "search": searched, "rk4": rk4, "search_vs_rk4": searched["vs_first"]}
+    if as_json:
+        click.echo(json.dumps(document))
+        return
+    table = Table(title=f"preset {name}: its search physics against RK4 at 1 ms, {body}, {episodes} {controller.name} "
+                        f"episodes of {seconds:g} s, {threads} thread(s)")
+    for column in ("physics", "simulated s per core-s", "diverged", "rounds"):
+        table.add_column(column, justify="right")
+    for row in (rk4, searched):
+        table.add_row(row["physics"], f"{row['simulated_s_per_core_s']:.2f}", str(row["diverged"]), str(len(row["wall_s"])))
+    Console().print(table)
+    Console().print(f"search_vs_rk4 = {searched['vs_first']:.2f} (median over interleaved rounds of RK4's wall time "
+                    "over the search's, same episodes)")
+
 
 def _bench_warp(robot, seconds: float, batches: str, device: str, seed: int, repeats: int, as_json: bool) -> None:
     try:
