@@ -22,6 +22,18 @@ def test_a_bootstrap_interval_of_a_mean_brackets_it_inside_the_data_and_repeats_
     assert bootstrap_mean([0.1, 0.4, 0.7]) == interval  # a fixed generator: the report regenerates exactly
 
 
+def test_a_bootstrap_interval_is_what_a_hand_computation_gives_on_small_examples():
+    """Percentile bootstrap of a mean: with seeds (a, b) the resampled means are a, (a+b)/2 and b
+    with chances 1/4, 1/2, 1/4, so the 2.5 % and 97.5 % quantiles are a and b; with (0, 0, 1)
+    the means 0, 1/3, 2/3, 1 have chances 8/27, 12/27, 6/27, 1/27 (3.7 % > 2.5 %): [0, 1]."""
+    assert bootstrap_mean([0.2, 0.6]) == Interval(pytest.approx(0.4), 0.2, 0.6)
+    interval = bootstrap_mean([0.0, 0.0, 1.0])
+    assert (interval.low, interval.high) == (0.0, 1.0)
+    # a difference of two separate pairs: every resampled difference lies between the extremes
+    difference = bootstrap_difference([1.0, 2.0], [0.0, 0.5])
+    assert (difference.low, difference.high) == (0.5, 2.0) and difference.value == pytest.approx(1.25)
+
+
 def test_a_bootstrap_difference_excludes_zero_only_for_separated_groups():
     apart = bootstrap_difference([1.0, 1.1, 0.9], [0.1, 0.2, 0.0])
     assert apart.value == pytest.approx(0.9) and apart.low > 0

@@ -26,10 +26,9 @@ from pathlib import Path
 import numpy as np
 
 from decloco.errors import UserError
+from decloco.reporting.statistics import BOOTSTRAP_RESAMPLES, percentile_interval
 from decloco.reporting.runs import load_run
 
-RESAMPLES = 10_000
-CONFIDENCE = 0.95
 THRESHOLDS = (0.25, 0.5)  # m forward in 6 s: the shares reported at each budget
 
 
@@ -116,16 +115,13 @@ def _read_run(path: Path) -> AdaptedRun | None:
 
 
 def interval(values, statistic=np.median) -> tuple[float, float, float]:
-    """(statistic, low, high): the percentile bootstrap interval of ``statistic`` over ``values``."""
-    from scipy.stats import bootstrap
-
+    """(statistic, low, high): the percentile bootstrap interval of ``statistic`` (np.median or a
+    function of the same signature) over ``values`` (``statistics.percentile_interval``)."""
     values = np.asarray(values, dtype=np.float64)
     point = float(statistic(values))
     if len(values) < 2 or np.all(values == values[0]):
         return point, point, point
-    result = bootstrap((values,), statistic, n_resamples=RESAMPLES, confidence_level=CONFIDENCE,
-                       method="percentile", random_state=np.random.default_rng(0), vectorized=False)
-    return point, float(result.confidence_interval.low), float(result.confidence_interval.high)
+    return (point, *percentile_interval((values,), lambda sample, axis=-1: statistic(sample, axis=axis)))
 
 
 @dataclass(frozen=True)
@@ -202,7 +198,7 @@ def section(methods: dict[str, Method], pairs: list[tuple[str, str]], ceiling: s
               "the end the selected model (best.json), re-measured on 16 fresh episodes (`decloco evaluate`'s "
               "draws, not the ones it was selected on, where it won among 5 candidates). Steps are the search's physics steps "
               "(implicitfast, 1 ms). Intervals: 95 % percentile bootstrap over bodies (scipy.stats.bootstrap, "
-              f"{RESAMPLES:,} resamples).", ""]
+              f"{BOOTSTRAP_RESAMPLES:,} resamples).", ""]
     if figure:
         lines += [f"![Median dx over bodies against physics steps, adapted and from scratch]({figure})", ""]
     lines += ["| method | bodies | zero-shot median dx | final median dx [95 %] | ≥ 0.25 m | ≥ 0.5 m | "

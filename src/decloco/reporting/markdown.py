@@ -435,8 +435,9 @@ def _discussion(study: Study) -> list[str]:
     """The paper's claims, each answered from the numbers above by a fixed rule stated with it."""
     lines = ["## Which of the paper's claims hold", "",
              "Each verdict follows from the tables by the rule stated with it. The test: a 95 % percentile "
-             "bootstrap interval over seeds (10,000 resamples of the seeds, with replacement; [low, high] "
-             "after each value); a claim holds when the interval clears its threshold, does not hold when "
+             "bootstrap interval over seeds (scipy.stats.bootstrap, percentile method, 10,000 resamples of the "
+             "seeds with replacement, a generator seeded 0; a difference of two groups resamples each group's "
+             "seeds on its own, a ratio resamples the paired seeds; [low, high] after each value); a claim holds when the interval clears its threshold, does not hold when "
              "it lies wholly on the other side, and is undecided otherwise. With 2 or 3 seeds the "
              "intervals are coarse: an undecided verdict asks for more seeds, not for a guess.", ""]
     for claim in paper_claims(study):

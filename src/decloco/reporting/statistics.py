@@ -98,16 +98,20 @@ class Interval:
         return f"{self.value:{form}}{unit} [{self.low:{form}}, {self.high:{form}}]"
 
 
-def _resampled_means(values: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Means of ``BOOTSTRAP_RESAMPLES`` resamples of ``values`` with replacement."""
-    picks = rng.integers(0, values.size, size=(BOOTSTRAP_RESAMPLES, values.size))
-    return values[picks].mean(axis=1)
+def percentile_interval(samples: tuple, statistic, *, paired: bool = False) -> tuple[float, float]:
+    """The 95 % percentile bootstrap interval of ``statistic(*samples)``: ``scipy.stats.bootstrap``
+    (percentile method, ``BOOTSTRAP_RESAMPLES`` resamples, a generator seeded with
+    ``BOOTSTRAP_SEED`` so the same data always give the same interval and a report regenerates
+    exactly); each sample resampled on its own, or the samples' elements together as pairs
+    (``paired``). A statistic that is NaN on some resample gives NaN ends (no interval)."""
+    from scipy.stats import bootstrap
 
-
-def _interval(value: float, resampled: np.ndarray) -> Interval:
-    tail = (1.0 - BOOTSTRAP_LEVEL) / 2.0
-    low, high = np.quantile(resampled, [tail, 1.0 - tail])
-    return Interval(float(value), float(low), float(high))
+    result = bootstrap(samples, statistic, n_resamples=BOOTSTRAP_RESAMPLES, confidence_level=BOOTSTRAP_LEVEL,
+                       method="percentile", paired=paired, vectorized=True, axis=-1,
+                       random_state=np.random.default_rng(BOOTSTRAP_SEED))
+    if not np.all(np.isfinite(result.bootstrap_distribution)):
+        return float("nan"), float("nan")
+    return float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
 def bootstrap_mean(values) -> Interval:
@@ -115,7 +119,17 @@ def bootstrap_mean(values) -> Interval:
     a = np.asarray(values, dtype=np.float64).ravel()
     if a.size < 2:
         return Interval(float(a.mean()) if a.size else float("nan"), float("nan"), float("nan"))
-    return _interval(a.mean(), _resampled_means(a, np.random.default_rng(BOOTSTRAP_SEED)))
+    if np.all(a == a[0]):
+        return Interval(float(a[0]), float(a[0]), float(a[0]))  # every resample is the same
+    return Interval(float(a.mean()), *percentile_interval((a,), _mean))
+
+
+def _mean(a, axis=-1):
+    return np.mean(a, axis=axis)
+
+
+def _difference(a, b, axis=-1):
+    return np.mean(a, axis=axis) - np.mean(b, axis=axis)
 
 
 def bootstrap_difference(a, b) -> Interval:
@@ -126,8 +140,13 @@ def bootstrap_difference(a, b) -> Interval:
     value = float(a.mean() - b.mean()) if a.size and b.size else float("nan")
     if a.size < 2 or b.size < 2:
         return Interval(value, float("nan"), float("nan"))
-    rng = np.random.default_rng(BOOTSTRAP_SEED)
-    return _interval(value, _resampled_means(a, rng) - _resampled_means(b, rng))
+    return Interval(value, *percentile_interval((a, b), _difference))
+
+
+def _ratio_of_means(top, bottom, axis=-1):
+    below = np.mean(bottom, axis=axis)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(below > 0, np.mean(top, axis=axis) / np.where(below > 0, below, 1.0), np.nan)
 
 
 def bootstrap_ratio(numerator, denominator) -> Interval:
@@ -139,11 +158,7 @@ def bootstrap_ratio(numerator, denominator) -> Interval:
     value = float(top.mean() / bottom.mean()) if bottom.size and bottom.mean() >= RATIO_MIN_TRAINING_M else float("nan")
     if top.size < 2 or not np.isfinite(value):
         return Interval(value, float("nan"), float("nan"))
-    picks = np.random.default_rng(BOOTSTRAP_SEED).integers(0, top.size, size=(BOOTSTRAP_RESAMPLES, top.size))
-    means_bottom = bottom[picks].mean(axis=1)
-    if np.any(means_bottom <= 0):
-        return Interval(value, float("nan"), float("nan"))
-    return _interval(value, top[picks].mean(axis=1) / means_bottom)
+    return Interval(value, *percentile_interval((top, bottom), _ratio_of_means, paired=True))
 
 
 def decide(intervals, threshold: float) -> str:
