@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from decloco.benchmark import physics_ladder, time_pairs
-from decloco.bodies import build_model, resolve_body
+from decloco.bodies import body_set, build_model
 from decloco.controllers import make_controller, random_params
 from decloco.controllers.params_file import read_params
 from decloco.simulation import SimulationConfig
@@ -57,7 +57,7 @@ def populations(episodes: int, seed: int) -> dict[str, tuple]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--bodies", default="spider,gecko")
+    parser.add_argument("--bodies", default="spider,gecko", help="a body set (decloco.bodies.body_set: names, gen-S-IIII, ...)")
     parser.add_argument("--episodes", type=int, default=32)
     parser.add_argument("--seconds", type=float, default=2.0)
     parser.add_argument("--rounds", type=int, default=3)
@@ -66,8 +66,8 @@ def main() -> None:
     args = parser.parse_args()
     ladder = settings(args.seconds)
     rows = []
-    for body_name in args.bodies.split(","):
-        body = resolve_body(body_name)
+    for body in body_set(args.bodies):
+        body_name = body.name
         for population, (controller, params) in populations(args.episodes, args.seed).items():
             timed = physics_ladder(body, ladder, controller, params, threads=1, pairs=args.rounds)
             for config, row in zip(ladder, timed):
@@ -78,12 +78,11 @@ def main() -> None:
                 rows.append(row)
                 print(json.dumps({k: row[k] for k in ("body", "population", "physics", "simulated_s_per_core_s",
                                                        "vs_first", "rollout_share", "diverged")}), flush=True)
-    document = {"episodes": args.episodes, "seconds": args.seconds, "rounds": args.rounds, "threads": 1,
-                "load_1min": os.getloadavg()[0], "rows": rows}
-    text = json.dumps(document, indent=1)
-    if args.out:
-        args.out.write_text(text + "\n")
-    print(text)
+            document = {"episodes": args.episodes, "seconds": args.seconds, "rounds": args.rounds, "threads": 1,
+                        "load_1min": os.getloadavg()[0], "rows": rows}
+            if args.out:  # rewritten after every body and population: a stopped run keeps what it measured
+                args.out.write_text(json.dumps(document, indent=1) + "\n")
+    print(json.dumps(document, indent=1))
 
 
 if __name__ == "__main__":
