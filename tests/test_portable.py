@@ -138,3 +138,19 @@ def test_an_episode_has_the_same_bits_alone_and_in_a_batch():
             params = random_params(controller, 5, seed=3) * 2.0 if controller.num_params else np.zeros((5, 0))
             batch, alone = engine.run(controller, params)[0], engine.run(controller, params[2:3])[0]
             np.testing.assert_array_equal(alone.core_end[0], batch.core_end[2], err_msg=name)
+
+
+def test_a_committed_report_regenerates_from_the_committed_cache_with_nothing_simulated(run_cli, tmp_path,
+                                                                                      monkeypatch):
+    """studies/machines.toml: every episode of its page is in studies/cache/, made on the machine
+    that committed it. On this machine (any x86-64 with the lock's versions) the report reads
+    them all, each file's checked episode comes out bit for bit, and the page is the same bytes."""
+    root = Path(__file__).resolve().parent.parent
+    studies = root / "studies"
+    monkeypatch.chdir(root)  # the page names its manifest as typed
+    out = tmp_path / "machines.md"
+    code, stdout, stderr = run_cli("report", "studies/machines.toml", "--out", str(out),
+                                   "--models", str(tmp_path / "models"), "--threads", "1")
+    assert code == 0, stderr
+    assert "0 stale), 0 simulated" in stdout and "(0 files checked" not in stdout
+    assert out.read_bytes() == (studies / "machines.md").read_bytes()
