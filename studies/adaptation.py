@@ -65,6 +65,8 @@ METHODS = {
         "specialist": (None, None, None, "decloco", "study"),
     },
 }
+# A search from scratch uses the sizes (neighbours, sinusoids, hidden) of the start it is set against.
+SIZES_OF = {"scratch-wave": "wave"}
 BODIES = {"pilot": PILOT_BODIES, "study": STUDY_BODIES}
 GENERATIONS = {"pilot": 24, "study": None}  # None: the preset's own
 # Wall time of one adaptation as a user runs it (decloco adapt, 2 threads, nothing beside it) on a
@@ -102,6 +104,12 @@ def config_of(phase: str, method: str, body: str, seed: int):
                                  generations=run.get("generations"),
                                  sections={"run": {"center_every": CENTER_EVERY[phase]}})
     run.update(controller=controller, bodies=[body])
+    if method in SIZES_OF:  # the same network as the start it is compared with
+        from decloco.controllers.params_file import read_params
+        from decloco.models import shipped_path
+
+        start, _, _ = read_params(shipped_path(SIZES_OF[method]))
+        run.update(start.sizes())
     if preset == "study":
         run.update(center_every=5)
     return load_config(preset=preset, overrides={"run": run})
