@@ -122,35 +122,44 @@ def _sin_cos_kernels(z):
     return s, c
 
 
+def _sin_and_cos(x):
+    """(sin x, cos x) from one reduction: the octant j, the reduced z and both kernels serve both."""
+    x = _float(x)
+    a = np.abs(x)
+    j, z = _octant(a)
+    high = j > 3.0
+    j = np.where(high, j - 4.0, j)
+    s, c = _sin_cos_kernels(z)
+    swapped = (j == 1.0) | (j == 2.0)
+    sine = np.where(swapped, c, s)
+    cosine = np.where(swapped, s, c)
+    sine = np.where(high != (x < 0), -sine, sine)
+    cosine = np.where(high != (j > 1.0), -cosine, cosine)
+    finite = np.isfinite(x)
+    return (np.where(finite, np.where(a > _LOSS, 0.0, sine), np.nan),
+            np.where(finite, np.where(a > _LOSS, 0.0, cosine), np.nan))
+
+
 @_quiet
 def sin(x, xp=np):
     if xp is not np:
         return xp.sin(x)
-    x = _float(x)
-    a = np.abs(x)
-    j, z = _octant(a)
-    negative = (j > 3.0) != (x < 0)
-    j = np.where(j > 3.0, j - 4.0, j)
-    s, c = _sin_cos_kernels(z)
-    out = np.where((j == 1.0) | (j == 2.0), c, s)
-    out = np.where(negative, -out, out)
-    return np.where(np.isfinite(x), np.where(a > _LOSS, 0.0, out), np.nan)
+    return _sin_and_cos(x)[0]
 
 
 @_quiet
 def cos(x, xp=np):
     if xp is not np:
         return xp.cos(x)
-    x = _float(x)
-    a = np.abs(x)
-    j, z = _octant(a)
-    negative = j > 3.0
-    j = np.where(j > 3.0, j - 4.0, j)
-    negative = negative != (j > 1.0)
-    s, c = _sin_cos_kernels(z)
-    out = np.where((j == 1.0) | (j == 2.0), s, c)
-    out = np.where(negative, -out, out)
-    return np.where(np.isfinite(x), np.where(a > _LOSS, 0.0, out), np.nan)
+    return _sin_and_cos(x)[1]
+
+
+@_quiet
+def sincos(x, xp=np):
+    """(sin x, cos x), each bit for bit ``sin`` and ``cos``, for the price of one."""
+    if xp is not np:
+        return xp.sin(x), xp.cos(x)
+    return _sin_and_cos(x)
 
 
 def _atan(x):

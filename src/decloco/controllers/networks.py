@@ -292,7 +292,8 @@ def heading(core, xp=np):
     """(cos ψ, sin ψ), each (E,): the core's heading ψ, the yaw of its x axis in the world plane."""
     qx, qy, qz, qw = core[:, 3], core[:, 4], core[:, 5], core[:, 6]
     yaw = portable.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz), xp)
-    return portable.cos(yaw, xp), portable.sin(yaw, xp), yaw
+    sin, cos = portable.sincos(yaw, xp)
+    return cos, sin, yaw
 
 
 def in_heading_frame(observation: Observation, xp=np):
@@ -305,7 +306,8 @@ def in_heading_frame(observation: Observation, xp=np):
     px = c * relative[..., 0] + s * relative[..., 1]
     py = -s * relative[..., 0] + c * relative[..., 1]
     # q_heading⁻¹ ⊗ q: q_heading⁻¹ = (0, 0, -sin(ψ/2), cos(ψ/2)) in [x, y, z, w]
-    hz, hw = -portable.sin(yaw / 2.0, xp)[:, None], portable.cos(yaw / 2.0, xp)[:, None]
+    half_sin, half_cos = portable.sincos(yaw / 2.0, xp)
+    hz, hw = -half_sin[:, None], half_cos[:, None]
     bx, by, bz, bw = hinges[..., 3], hinges[..., 4], hinges[..., 5], hinges[..., 6]
     local = xp.stack([px, py, relative[..., 2], hw * bx - hz * by, hw * by + hz * bx, hw * bz + hz * bw,
                       hw * bw - hz * bz], -1)
