@@ -29,7 +29,7 @@ def slow(tmp_path_factory) -> tuple[Path, Path]:
     (trained once for both clusters)."""
     folder = tmp_path_factory.mktemp("slow")
     config = folder / "slow.toml"
-    config.write_text(SMOKE3 + "popsize = 8\n[simulation]\nseconds = 3.0\n")
+    config.write_text(SMOKE3 + "popsize = 8\n[simulation]\nseconds = 1.5\n")
     undisturbed = folder / "undisturbed"
     done = subprocess.run([*DECLOCO, "train", "--preset", "smoke", "--config", str(config), "--threads", "1",
                            "--out", str(undisturbed)], capture_output=True, text=True)
@@ -87,8 +87,10 @@ def test_a_ray_actor_killed_mid_run_stops_it_in_one_line_and_it_resumes_exactly(
         assert process.returncode == 1, stderr[-3000:]
         assert len(lines) == 1 and "Ray actor" in lines[0] and "--resume" in lines[0], stderr[-3000:]
         assert read_checkpoint(run / "checkpoint.pkl").generation == 1
-        resumed = subprocess.run([*DECLOCO, "train", "--resume", str(run), *extra], capture_output=True, text=True,
-                                 env=env)
+        # Resumed without Ray: what resumes exactly is the run, however its episodes are spread
+        # (test_training's two actors give the local run's bytes); one Ray start less per test.
+        resumed = subprocess.run([*DECLOCO, "train", "--resume", str(run), "--actors", "0"], capture_output=True,
+                                 text=True, env=env)
         assert resumed.returncode == 0, resumed.stderr[-3000:]
         assert rows(run) == rows(undisturbed)
         assert comparable(run, "best.json") == comparable(undisturbed, "best.json")

@@ -20,6 +20,7 @@ from collections.abc import Iterator
 from decloco.errors import UserError
 
 PROBE_SECONDS = 10.0
+SETUP_HOOK = "decloco.evolution.evotorch_import.import_evotorch"  # run first in every Ray worker of a run
 
 
 def cluster_address(flag: str | None) -> str | None:
@@ -42,8 +43,11 @@ def ray_session(address: str | None) -> Iterator[str]:
         yield "the Ray session already open in this process"
         return
     temp_dir = None
+    # Each actor's worker imports EvoTorch first through decloco's import, without the loggers'
+    # libraries and pycma (evotorch_import.py): 9.6 s instead of 22 s for a smoke run's first
+    # generation with 2 actors here, where every actor's start is in it.
     options = dict(include_dashboard=False, log_to_driver=False, configure_logging=True,
-                   logging_level=logging.WARNING)
+                   logging_level=logging.WARNING, runtime_env={"worker_process_setup_hook": SETUP_HOOK})
     try:
         if address is None:
             # Short path: Ray's socket names under it must stay below the 107-byte Unix limit.
