@@ -72,16 +72,21 @@ def test_a_curve_that_settles_before_generation_100_converges_and_one_that_climb
     curve = kinetics(_result(late))
     assert curve.late_share == pytest.approx(50 / 149, rel=1e-9) and curve.settled > PAPER_CONVERGED_BY
     assert curve.range == pytest.approx(-1.0 - (-1.0 - 5.0 - 149.0))  # best minus the worst seen
-    for best, verdict in ((early, "holds (one seed: untested)"), (late, "does not hold (one seed: untested)")):
+    # One seed: no verdict, its numbers beside it.
+    for best, share in ((early, "0.0%"), (late, "33.6%")):
         group = Group("paper-150", "baseline", "", "", [_result(best)])
-        assert _verdicts(_study(group), group)[0] == verdict
-    # Either side of the rule: 4 % and 6 % of the gain coming at generation 150.
-    for before, verdict in ((-2.0, "holds (one seed: untested)"), (-3.0, "does not hold (one seed: untested)")):
+        claim = budget_claims(_study(group), group)[1]
+        assert claim.figure == "Figure 6" and claim.verdict == "untested (one seed)"
+        assert f"{share} of the gain after generation {PAPER_CONVERGED_BY}" in claim.evidence
+    # Either side of the rule: 4 % and 6 % of the gain coming at generation 150; two seeds decide.
+    for before, verdict in ((-2.0, "holds"), (-3.0, "does not hold")):
         edge = np.concatenate([np.linspace(-50.0, before, PAPER_CONVERGED_BY), np.full(49, before), [0.0]])
-        group = Group("paper-150", "baseline", "", "", [_result(edge)])
+        group = Group("paper-150", "baseline", "", "", [_result(edge), _result(edge)])
         assert kinetics(group.runs[0]).late_share == pytest.approx(-before / 50.0)
         assert abs(-before / 50.0 - LATE_GAIN_SHARE) == pytest.approx(0.01)
         assert _verdicts(_study(group), group)[0] == verdict
+        one = Group("paper-150", "baseline", "", "", [_result(edge)])
+        assert _verdicts(_study(one), one)[0] == "untested (one seed)"
 
 def test_the_pace_is_the_last_ten_generations_wall_time_and_the_steps_it_simulated():
     result = _result(np.zeros(30))
@@ -102,8 +107,8 @@ def test_a_run_still_training_reads_as_far_as_it_went_and_waits_for_its_reading_
     verdicts = _verdicts(_study(group), group)
     assert verdicts[0] == "not reached yet (generation 40 of 150)"
     # What the best so far does is said, as provisional.
-    assert verdicts[1:3] == ["not reached yet (generation 40 of 150); so far, does not hold (one seed: untested)",
-                             "not reached yet (generation 40 of 150); so far, holds (one seed: untested)"]
+    assert verdicts[1:3] == ["not reached yet (generation 40 of 150); so far, untested (one seed)",
+                             "not reached yet (generation 40 of 150); so far, untested (one seed)"]
     # A longer run is read at its reading generation, not its last.
     longer = kinetics(_result(np.linspace(-50.0, 0.0, 400)))
     assert longer.at == 150 and longer.best == pytest.approx(-50.0 + 50.0 * 149 / 399)
@@ -116,28 +121,28 @@ def test_the_test_bodies_beat_insect_and_spider_only_when_both_do_and_stability_
     fitness = {"babya": 5.0, "insect": 1.0, "spider": 2.0, "ant": 4.0, "babyb": 3.0, "gecko": 2.5}
     group = Group("paper-150", "baseline", "", "", [_result(np.zeros(150), fitness=fitness)])
     figure7a = [claim for claim in budget_claims(_study(group), group) if claim.figure == "Figure 7a"]
-    assert [claim.verdict for claim in figure7a] == ["holds (one seed: untested)"] * 2
+    assert [claim.verdict for claim in figure7a] == ["untested (one seed)"] * 2
     assert "gecko +2.500" in figure7a[0].evidence
     fitness["gecko"] = 1.5  # below spider
     wide = Group("paper-150", "baseline", "", "", [_result(np.zeros(150), fitness=fitness, width=0.2)])
     assert [c.verdict for c in budget_claims(_study(wide), wide) if c.figure == "Figure 7a"] == [
-        "does not hold (one seed: untested)"] * 2
+        "untested (one seed)"] * 2
 
 
 def test_it_walks_when_every_body_moves_far_enough_either_way():
     group = Group("paper-150", "baseline", "", "", [_result(np.zeros(150))])  # every body: dx 0.3 m
     (walks,) = [claim for claim in budget_claims(_study(group), group) if claim.figure == "Locomotion"]
-    assert walks.verdict == "walks (one seed: untested)" and "gecko 0.30 m (one seed: no interval)" in walks.evidence
+    assert walks.verdict == "untested (one seed)" and "gecko 0.30 m (one seed: no interval)" in walks.evidence
     group.runs[0].report.bodies["gecko"] = _Episodes(-0.1, 1.0, 0.01)
     (walks,) = [claim for claim in budget_claims(_study(group), group) if claim.figure == "Locomotion"]
-    assert walks.verdict == "does not walk (one seed: untested)"
+    assert walks.verdict == "untested (one seed)"
 
 
 def test_decloco_and_scn0_are_alike_only_when_both_reached_the_budget_and_their_fitness_agrees():
     curve = np.concatenate([np.linspace(-50.0, -1.0, 80), np.full(70, -1.0)])
     decloco = Group("decloco-150", "baseline", "", "", [_result(curve, training_fitness=10.0)])
     assert _verdicts(_study(decloco), decloco)[-1] == "untested: no SCN-0 run at this budget"
-    for theirs, verdict in ((9.5, "holds (one seed: untested)"), (5.0, "does not hold (one seed: untested)")):
+    for theirs, verdict in ((9.5, "untested (one seed)"), (5.0, "untested (one seed)")):
         scn0 = Group("scn0-150", "baseline", "", "", [_result(curve, controller="scn0", training_fitness=theirs)])
         claim = budget_claims(_study(decloco, scn0), decloco)[-1]
         assert claim.figure == "Figure 8" and claim.verdict == verdict

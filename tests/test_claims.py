@@ -10,7 +10,8 @@ import pytest
 from decloco.bodies import TEST_BODIES, TRAIN_BODIES
 from decloco.reporting.claims import SIX, paper_claims, specialist_gaps
 from decloco.reporting.statistics import (
-    Interval, bootstrap_difference, bootstrap_mean, bootstrap_ratio, decide,
+    Interval, bootstrap_difference, bootstrap_mean, bootstrap_ratio, decide, interquartile_mean, performance_profile,
+    probability_of_improvement,
 )
 from decloco.reporting.results import Group, Study
 
@@ -47,12 +48,46 @@ def test_a_bootstrap_ratio_resamples_paired_seeds():
     assert np.isnan(bootstrap_ratio([0.1, 0.2], [-0.1, 0.1]).low)  # a resample's denominator ≤ 0
 
 
-def test_one_seed_has_no_interval_and_its_verdict_says_untested():
+def test_one_seed_has_no_interval_and_no_verdict():
     single = bootstrap_mean([0.3])
     assert not single.defined and single.value == 0.3
-    assert decide([single], 0.25) == "holds (one seed: untested)"
-    assert decide([single], 0.35) == "does not hold (one seed: untested)"
+    assert decide([single], 0.25) == "untested (one seed)"
+    assert decide([single], 0.35) == "untested (one seed)"
     assert "one seed" in single.text()
+
+
+def test_the_interquartile_mean_is_the_mean_of_the_middle_half_of_every_seed_and_body():
+    """rliable's IQM over a (seeds, bodies) matrix: 8 scores, the 2 lowest and 2 highest cut."""
+    scores = [[0.0, 10.0, 2.0, 3.0], [-5.0, 4.0, 5.0, 1.0]]
+    assert interquartile_mean(scores).value == pytest.approx((1.0 + 2.0 + 3.0 + 4.0) / 4)
+    assert interquartile_mean([[1.0, 2.0]]).defined and not interquartile_mean([[1.0], [2.0]]).defined  # one body
+
+
+def test_the_performance_profile_counts_seed_body_pairs_at_or_above_each_threshold():
+    scores = np.array([[0.1, 0.3, -0.2], [0.2, 0.3, 0.0]])
+    profile = performance_profile(scores, [-1.0, 0.0, 0.2, 0.3, 0.5])
+    assert profile.share.tolist() == pytest.approx([1.0, 5 / 6, 3 / 6, 2 / 6, 0.0])
+    assert np.all(profile.low <= profile.share) and np.all(profile.share <= profile.high)
+    # every resample of bodies reaches -1 and none 0.5; at 0.3 only body 1 counts (both seeds), and
+    # resamples with no copy of it (chance 8/27) or three (1/27, above 2.5 %) give the band [0, 1]
+    assert (profile.low[0], profile.high[0], profile.low[-1], profile.high[-1]) == (1.0, 1.0, 0.0, 0.0)
+    assert (profile.low[3], profile.high[3]) == (0.0, 1.0)
+
+
+def test_the_probability_of_improvement_is_a_per_body_mann_whitney_share_averaged_over_bodies():
+    """Per body, pairs of seeds (2 x 1): body 0: both beat 0.1 -> 1; body 1: a tie and a loss ->
+    1/4; body 2: one win, one loss -> 1/2. Mean 7/12. The interval resamples the three bodies:
+    their per-body values 1, 1/4, 1/2 give resampled means from 1/4 (3 x body 1, chance 1/27 >
+    2.5 %) to 1 (3 x body 0, also 1/27): [1/4, 1]."""
+    x = [[0.5, 0.2, 0.4], [0.3, 0.1, 0.0]]
+    y = [[0.1, 0.2, 0.2]]
+    improvement = probability_of_improvement(x, y)
+    assert improvement.value == pytest.approx(7 / 12)
+    assert (improvement.low, improvement.high) == (pytest.approx(0.25), pytest.approx(1.0))
+    assert probability_of_improvement(y, y).value == 0.5
+    assert probability_of_improvement(x, y).value + probability_of_improvement(y, x).value == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="same bodies"):
+        probability_of_improvement(x, [[0.0, 0.0]])
 
 
 @pytest.mark.parametrize("low, high, verdict", [(0.3, 0.5, "holds"), (0.1, 0.2, "does not hold"),

@@ -44,7 +44,7 @@ def test_each_run_gets_every_figure_as_a_non_blank_png_and_a_pdf(plotted, run, n
     assert (plotted / run / f"{name}.pdf").read_bytes().startswith(b"%PDF")
 
 
-def test_the_ablation_figure_puts_all_runs_on_one_axis(plotted):
+def test_the_ablation_figure_draws_each_controller_once_over_its_runs(plotted):
     _assert_not_blank(plotted / "fig8_ablation.png")
     assert (plotted / "fig8_ablation.pdf").read_bytes().startswith(b"%PDF")
 
@@ -71,8 +71,8 @@ def test_figures_are_labelled(plotted):
     axes = figures.kinetics_figure(run.generations, "t").axes[0]
     assert axes.get_xlabel() == "generation" and "fitness" in axes.get_ylabel()
     assert axes.get_legend() is not None
-    axes = figures.ablation_figure([("decloco", "decloco", run.generations)]).axes[0]
-    assert axes.get_yscale() == "symlog" and axes.get_legend() is not None
+    figure = figures.ablation_figure([("budget", [figures.Series("decloco", "decloco", [run.generations])])])
+    assert figure.axes[0].get_yscale() == "symlog" and figure.legends
 
 
 def test_learning_curves_show_the_centres_perturbed_fitness_where_the_run_measured_it(plotted):
@@ -89,47 +89,118 @@ def test_learning_curves_show_the_centres_perturbed_fitness_where_the_run_measur
     kinetics = figures.kinetics_figure(generations, "t")
     (line,) = [line for line in kinetics.axes[0].get_lines() if line.get_label() == "centre, perturbed episodes"]
     assert np.array_equal(line.get_xdata(), generations["generation"][1::2]) and set(line.get_ydata()) == {0.25}
-    figure = figures.ablation_figure([("r", "decloco", generations)])
-    assert "_r: centre, perturbed" in labels(figure) and "_r: best so far" not in labels(figure)
-    legend = [text.get_text() for text in figure.axes[0].get_legend().get_texts()]
-    assert legend == ["r", "(solid) median", "(dotted) centre, perturbed"]  # each run once, each style once
 
 
-def test_the_ablation_legend_of_many_runs_stands_beside_the_axes(plotted):
-    from decloco.reporting import figures
-    from decloco.reporting.runs import load_run
+def _curves(seeds: int, generations: int, offset: float = 0.0, seed: int = 0) -> list[dict]:
+    rng = np.random.default_rng(seed)
+    x = np.arange(1, generations + 1)
+    return [{"generation": x, "median": offset + 0.05 * x + rng.normal(0, 0.1, generations)} for _ in range(seeds)]
 
-    generations = load_run(plotted.parent / "a").generations
-    figure = figures.ablation_figure([(f"run {index}", "decloco", generations) for index in range(6)])
+
+def _legend_clear_of_every_axes(figure) -> None:
+    """The legend's box overlaps no axes' data area (matplotlib gives both boxes once drawn)."""
     figure.canvas.draw()
-    legend, axes = figure.axes[0].get_legend().get_window_extent(), figure.axes[0].get_window_extent()
-    assert legend.x0 >= axes.x1 and len(figure.axes[0].get_legend().get_texts()) == 6 + 2
+    legends = figure.legends + [axes.get_legend() for axes in figure.axes if axes.get_legend() is not None]
+    assert legends
+    for legend in legends:
+        box = legend.get_window_extent()
+        for axes in figure.axes:
+            assert not box.overlaps(axes.get_window_extent()), (legend, axes.get_title())
 
 
-def test_the_transfer_figure_gives_each_model_its_own_colour_and_its_share_curve():
+def _line_colours(figure, linewidth: float) -> list[str]:
+    from matplotlib.colors import to_hex
+
+    return [to_hex(line.get_color()) for axes in figure.axes for line in axes.get_lines()
+            if line.get_linewidth() == linewidth]
+
+
+def test_figure_8_puts_each_budget_in_its_own_panel_seeds_thin_and_their_iqm_bold():
+    from scipy.stats import trim_mean
+
+    from decloco.controllers import CONTROLLERS
     from decloco.reporting import figures
 
-    models = {"decloco": ("decloco", [0.0, 0.2, 0.4, 0.1]), "decloco-pool": ("decloco", [0.3, 0.2, 0.5, -0.1]),
-              "mlp4": ("mlp4", [0.0, 0.0, 0.05, 0.1])}
-    figure = figures.transfer_histogram(models, "generated:4:9")
-    counts, shares = figure.axes
-    lines = shares.get_lines()[:3]
-    assert [line.get_label() for line in lines] == ["decloco: median +0.15 m", "decloco-pool: median +0.25 m",
-                                                    "mlp4: median +0.03 m"]
-    assert len({line.get_color() for line in lines}) == 3
-    # Each body's dx with the share of bodies reaching at least it, held back to the previous dx.
-    assert list(zip(lines[1].get_xdata(), lines[1].get_ydata())) == [(-0.1, 1.0), (0.2, 0.75), (0.3, 0.5), (0.5, 0.25)]
-    assert lines[1].get_drawstyle() == "steps-pre"
-    assert len(counts.patches) == 3 and "4 per model" in counts.get_title()
+    decloco, scn0, mlp4 = _curves(3, 20), _curves(3, 20, offset=-1.0, seed=1), _curves(2, 20, seed=2)
+    paper = _curves(1, 40, offset=-50.0, seed=3)
+    panels = figures.budget_panels([((32, 20), figures.Series("decloco", "decloco", decloco)),
+                                    ((32, 40), figures.Series("decloco-paper", "decloco", paper)),
+                                    ((32, 20), figures.Series("scn0", "scn0", scn0)),
+                                    ((32, 20), figures.Series("mlp4", "mlp4", mlp4))])
+    assert [title for title, _ in panels] == ["population 32, 20 generations", "population 32, 40 generations"]
+    figure = figures.ablation_figure(panels)
+    study, budget = figure.axes
+    assert study.get_yscale() == budget.get_yscale() == "symlog"
+    assert len(study.get_lines()) == 3 + 3 + 2 + 3 and len(budget.get_lines()) == 1 + 1  # thin seeds, bold IQMs
+    bold = [line for line in study.get_lines() if line.get_linewidth() > 2]
+    assert bold[0].get_ydata() == pytest.approx(trim_mean([c["median"] for c in decloco], 0.25, axis=0))
+    assert len(study.collections) == 3 and not budget.collections  # a band per series of two or more seeds
+    band = study.collections[0].get_paths()[0].vertices[:, 1]
+    seeds = np.array([c["median"] for c in decloco])
+    assert band.min() >= seeds.min() - 1e-9 and band.max() <= seeds.max() + 1e-9  # inside the seeds' range
+    colours = _line_colours(figure, 2.2)
+    assert len(colours) == len(set(colours)) == 4  # decloco-paper is not decloco's colour
+    assert colours[:3] == [CONTROLLERS[kind].colour.lower() for kind in ("decloco", "scn0", "mlp4")]
+    _legend_clear_of_every_axes(figure)
+    texts = [text.get_text() for text in figure.legends[0].get_texts()]
+    assert texts[:4] == ["decloco (3 seeds)", "scn0 (3 seeds)", "mlp4 (2 seeds)", "decloco-paper (1 seed)"]
+
+
+def test_series_colours_never_repeat_in_a_figure():
+    from decloco.controllers import CONTROLLERS
+    from decloco.reporting.figures import series_colours
+
+    kinds = ["decloco"] * 5 + ["global"] * 4 + ["unregistered"] * 8 + list(CONTROLLERS)
+    colours = series_colours(kinds)
+    assert len(set(colours)) == len(colours) == len(kinds)
+    assert colours[0] == CONTROLLERS["decloco"].colour.lower() and colours[5] == CONTROLLERS["global"].colour.lower()
+
+
+def test_the_transfer_figure_has_a_profile_panel_per_pool_and_a_box_plot_sorted_by_median():
+    from decloco.reporting import figures
+    from decloco.reporting.statistics import performance_profile
+
+    rng = np.random.default_rng(0)
+    four = {"decloco": ("decloco", rng.normal(0.0, 0.2, (3, 30))), "wave-four": ("wave", rng.normal(0.2, 0.2, (1, 30))),
+            "decloco-implicitfast": ("decloco", rng.normal(0.1, 0.2, (2, 30)))}
+    generated = {"decloco-generated": ("decloco", rng.normal(-0.1, 0.2, (2, 30))),
+                 "scn0-generated": ("scn0", rng.normal(0.05, 0.2, (2, 30)))}
+    figure = figures.transfer_figure({"babya, insect, spider, ant (4)": four, "generated:200:1 (200)": generated},
+                                     "generated:30:9")
+    *profiles, box = figure.axes
+    assert [axes.get_title() for axes in profiles] == ["trained on babya, insect, spider, ant (4)",
+                                                       "trained on generated:200:1 (200)"]
+    first = profiles[0].get_lines()[0]
+    share = performance_profile(four["decloco"][1], first.get_xdata()).share
+    assert first.get_ydata() == pytest.approx(share) and first.get_label() == "decloco"
+    assert len(profiles[0].collections) == 3  # a band for every group, one seed included (it resamples bodies)
+    scores = {**four, **generated}
+    order = sorted(scores, key=lambda name: np.median(scores[name][1]))
+    assert [label.get_text().split(" (")[0] for label in box.get_yticklabels()] == order
+    colours = _line_colours(figure, 1.8)
+    assert len(colours) == len(set(colours)) == 5
+    _legend_clear_of_every_axes(figure)
 
 
 def test_the_generation_axes_have_whole_numbered_ticks():
     """Generations are whole numbers: Figure 6 and 8 never tick 2.5, 7.5, ..."""
-    from decloco.reporting.figures import ablation_figure, kinetics_figure
+    from decloco.reporting import figures
 
     x = np.arange(1, 21)
     generations = {"generation": x, "best": x * 0.1, "median": x * 0.05, "mean": x * 0.05, "worst": -x * 0.1,
                    "best_ever": x * 0.1}
-    for figure in (kinetics_figure(generations, "t"), ablation_figure([("decloco", "a", generations)])):
+    for figure in (figures.kinetics_figure(generations, "t"),
+                   figures.ablation_figure([("b", [figures.Series("decloco", "decloco", [generations])])])):
         ticks = figure.axes[0].get_xticks()
         assert len(ticks) > 2 and np.all(ticks == np.round(ticks)), ticks
+
+
+def test_a_symlog_fitness_axis_labels_more_than_the_powers_of_ten():
+    from decloco.reporting import figures
+
+    x = np.arange(1, 11)
+    figure = figures.ablation_figure([("b", [figures.Series("decloco", "decloco", [{"generation": x,
+                                                                                     "median": np.linspace(-1.5, 0.4, 10)}])])])
+    figure.canvas.draw()
+    labels = [label.get_text() for label in figure.axes[0].get_yticklabels()]
+    assert {"0", "-0.5", "-1"} <= set(labels) and len(labels) <= 9

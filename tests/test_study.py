@@ -103,10 +103,16 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
     assert "| decloco | this one |" in luck and "| decloco-before | previous |" in luck
     transfer = text.split("## Transfer to held-out bodies", 1)[1].split("##", 1)[0]
     assert "3 bodies nobody trained on (`generated:3:9`, the median over 4 micro-perturbed" in transfer
+    transfer, aggregates = transfer.split("Over every (seed, held-out body) pair", 1)
     rows = [line for line in transfer.splitlines() if line.startswith(("| decloco |", "| scn0 |", "| pool |"))]
     assert len(rows) == 3
+    # rliable's aggregates over seeds x bodies, against the goal group; intervals over the 3 bodies
+    assert "| group | seeds × bodies | IQM | ≥ 0.15 m | P(group > decloco) | verdict |" in aggregates
+    assert "| decloco | 2 × 3 |" in aggregates and aggregates.count("| — | — |") == 1  # the reference itself
+    (pool,) = [line for line in aggregates.splitlines() if line.startswith("| pool | 1 × 3 |")]
+    assert pool.endswith(("| better |", "| worse |", "| undecided |")) and "[" in pool.split("|")[5]
     assert "| decloco | decloco | spider, gecko (2) | 2 |" in rows[0] and "generated:20:1 (20) | 1 |" in rows[2]
-    assert "- decloco: pool − decloco " in transfer and "The generalist, `models/generalist.json`" in transfer
+    assert "- decloco: pool − decloco " in aggregates and "The generalist, `models/generalist.json`" in aggregates
     assert "95 % percentile bootstrap interval over seeds" in text
     inputs = text.split("## Which inputs let a shared controller carry to new bodies", 1)[1].split("\n## ", 1)[0]
     assert "| cpg | cpg | Revolve2's CPG network, weights from grid positions | 1 |" in inputs

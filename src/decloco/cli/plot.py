@@ -77,9 +77,13 @@ def plot(runs, out, repeats, perturb, deterministic, noise, seed, bodies, thread
                                        out / folder / "fig7b_train_test")
         written += figures.save_figure(figures.displacement_figure(report, f"Forward displacement: {label}"),
                                        out / folder / "displacement_per_body")
-    labels = _curve_labels(loaded)
-    curves = [(text, run.controller_name, run.generations) for text, run in zip(labels, loaded)]
-    written += figures.save_figure(figures.ablation_figure(curves), out / "fig8_ablation")
+    # Figure 8: the runs of one controller and budget are one series (its seeds), each budget a panel.
+    series: dict[tuple, list] = {}
+    for run in loaded:
+        series.setdefault((run.budget, run.controller_name), []).append(run.generations)
+    panels = figures.budget_panels([(budget, figures.Series(controller, controller, runs))
+                                    for (budget, controller), runs in series.items()])
+    written += figures.save_figure(figures.ablation_figure(panels), out / "fig8_ablation")
     for path in written:
         click.echo(f"wrote {path}")
 
@@ -103,8 +107,3 @@ def _unique_names(names: list[str]) -> list[str]:
         unique.append(name if seen[name] == 1 else f"{name}-{seen[name]}")
     return unique
 
-
-def _curve_labels(runs) -> list[str]:
-    """Each run by its controller; the run's name added where two runs share a controller."""
-    controllers = [run.controller_name for run in runs]
-    return [name if controllers.count(name) == 1 else f"{name} ({run.name})" for name, run in zip(controllers, runs)]

@@ -20,7 +20,8 @@ from decloco.errors import UserError
 class ControllerKind:
     """A named controller: its class, neighbour rule, default sizes, and how reports show it.
 
-    colour: its colour in figures. fixed_neighbours: the neighbour count the kind always has
+    colour: its colour in figures, one of the Okabe–Ito colour-blind-safe palette (a figure with
+    several series of one kind draws the later ones in shades of it). fixed_neighbours: the neighbour count the kind always has
     (SCN-0: 0), or None when it is a setting with at least ``min_neighbours``. ablates: what the
     kind leaves out of DecLoco, for the study's claims ("neighbours", "sinusoids"); adds: what
     it gives DecLoco beyond the paper (the controllers table in docs/controllers.md); both "" for DecLoco itself.
@@ -54,13 +55,13 @@ class ControllerKind:
 CONTROLLERS: dict[str, ControllerKind] = {
     kind.name: kind
     for kind in (
-        ControllerKind("decloco", "#1f77b4", SCN),
-        ControllerKind("scn0", "#2ca02c", SCN, fixed_neighbours=0, ablates="neighbours"),
-        ControllerKind("mlp4", "#d62728", MLP4, ablates="sinusoids"),
-        ControllerKind("cpg", "#9467bd", CPG, fixed_neighbours=0, adds="Revolve2's CPG network, weights from grid positions"),
-        ControllerKind("wave", "#ff7f0e", WaveSCN, adds="a travelling wave: phase and amplitude from rest position"),
-        ControllerKind("steer", "#e377c2", SteerSCN, adds="the wave, its amplitude tilted across the body by the heading"),
-        ControllerKind("global", "#8c564b", GlobalSCN, adds="poses in the heading frame, the core's velocity and heading"),
+        ControllerKind("decloco", "#0072B2", SCN),
+        ControllerKind("scn0", "#009E73", SCN, fixed_neighbours=0, ablates="neighbours"),
+        ControllerKind("mlp4", "#D55E00", MLP4, ablates="sinusoids"),
+        ControllerKind("cpg", "#CC79A7", CPG, fixed_neighbours=0, adds="Revolve2's CPG network, weights from grid positions"),
+        ControllerKind("wave", "#E69F00", WaveSCN, adds="a travelling wave: phase and amplitude from rest position"),
+        ControllerKind("steer", "#56B4E9", SteerSCN, adds="the wave, its amplitude tilted across the body by the heading"),
+        ControllerKind("global", "#000000", GlobalSCN, adds="poses in the heading frame, the core's velocity and heading"),
     )
 }
 

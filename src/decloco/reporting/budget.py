@@ -5,7 +5,8 @@ The manifest's ``paper_budget`` names the groups trained with ``--preset paper``
 four bodies, 6 s, RK4) towards the paper's reading generation (``[run] read_best_at``, 150).
 A run still training is reported as far as it has gone: its curve so far, its best so far, and
 every claim about the reading generation "not reached". The paper ran one seed per controller,
-and so can the compute here: a one-seed verdict says "(one seed: untested)".
+and so can the compute here: a rule over seeds gives one seed no verdict, "untested (one
+seed)", its numbers beside it.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from decloco.controllers import CONTROLLERS
 from decloco.reporting.claims import GOAL_DISTANCE_M, SIX
 from decloco.reporting.results import Group, RunResult, Study
 from decloco.reporting.runs import running_best, running_worst
-from decloco.reporting.statistics import bootstrap_mean, decide
+from decloco.reporting.statistics import bootstrap_mean, decide, unverdicted
 
 PAPER_GENERATIONS = 400  # the paper's hyperparameter table
 PAPER_POPSIZE = 254
@@ -126,7 +127,8 @@ class BudgetClaim:
 
 
 def _one_seed(holds: bool, seeds: int) -> str:
-    return ("holds" if holds else "does not hold") + (" (one seed: untested)" if seeds == 1 else "")
+    point = "holds" if holds else "does not hold"
+    return unverdicted(point) if seeds == 1 else point
 
 
 def _all_seeds(values: list[bool]) -> str:
@@ -188,7 +190,7 @@ def budget_claims(study: Study, group: Group) -> list[BudgetClaim]:
                   for result, width in zip(group.runs, widths)) + "."))
     claims += _kinds_alike(study, group, curves, complete)
     if not complete:  # the model claims read the best so far: provisional until the reading generation
-        claims = [claim if claim.verdict.startswith(("not reached", "untested")) else
+        claims = [claim if claim.verdict.startswith(("not reached", "untested:")) else
                   dataclasses.replace(claim, verdict=f"{waiting}; so far, {claim.verdict}") for claim in claims]
     return claims
 

@@ -13,7 +13,7 @@ from decloco.controllers import CONTROLLERS
 from decloco.reporting.evaluation import TRANSFER_THRESHOLDS_M
 from decloco.reporting.statistics import (
     RATIO_MIN_TRAINING_M, Interval, bootstrap_difference, bootstrap_mean, bootstrap_ratio, cliffs_delta, cohens_d, decide,
-    generalisation_ratio,
+    generalisation_ratio, interquartile_mean, performance_profile, probability_of_improvement, unverdicted,
 )
 
 from decloco.reporting.results import Group, Study
@@ -182,9 +182,9 @@ def paper_claims(study: Study) -> list[Claim]:
 
 def _equivalence(difference: Interval, margin: float) -> str:
     """Equivalence within ±margin (the interval inside it), difference (the interval excludes 0),
-    else undecided; one seed: the point value against the margin, untested."""
+    else undecided; one seed: no verdict, with the point value against the margin."""
     if not difference.defined:
-        return ("holds" if abs(difference.value) <= margin else "does not hold") + " (one seed: untested)"
+        return unverdicted("holds" if abs(difference.value) <= margin else "does not hold")
     if -margin <= difference.low and difference.high <= margin:
         return "holds"
     return "does not hold" if difference.low > 0 or difference.high < 0 else "undecided"
@@ -349,6 +349,55 @@ def input_comparisons(study: Study) -> list[InputComparison]:
             comparisons.append(InputComparison(group.name, name, CONTROLLERS[name].adds, other.name, difference,
                                                verdict))
     return comparisons
+
+
+def held_out_scores(group: Group) -> np.ndarray:
+    """(seeds, held-out bodies): each seed's median dx on each held-out body, bodies in the
+    transfer set's order."""
+    return np.array([[body.median("displacement_x")[0] for body in result.transfer.group("other")]
+                     for result in group.runs], dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class TransferAggregate:
+    """A group on the held-out bodies over all its (seed, body) pairs, as rliable aggregates them:
+    the IQM of the median dx, the share reaching TRANSFER_THRESHOLDS_M[0] (the performance
+    profile there), and the probability that it beats the reference group on a body; each with
+    its 95 % bootstrap interval over bodies."""
+
+    group: str
+    seeds: int
+    bodies: int
+    iqm: Interval
+    share_low: Interval
+    improvement: Interval | None  # P(this group > the reference) per body; None for the reference itself
+    verdict: str
+
+
+def transfer_aggregates(study: Study) -> tuple[str, list[TransferAggregate]]:
+    """(the reference group, every transfer group's aggregates): the reference is the study's
+    goal group (DecLoco as the paper trains it) where it has transfer runs, else the first. A
+    group is "better" than the reference when the interval of its probability of improvement
+    lies above 0.5, "worse" when below, else "undecided"; the intervals resample bodies, so one
+    seed gets one too."""
+    groups = study.transfer_groups
+    if not groups:
+        return "", []
+    reference = next((group for group in groups if group.name == study.goal), groups[0])
+    theirs = held_out_scores(reference)
+    low = TRANSFER_THRESHOLDS_M[0]
+    rows = []
+    for group in groups:
+        scores = held_out_scores(group)
+        profile = performance_profile(scores, [low])
+        share = Interval(float(profile.share[0]), float(profile.low[0]), float(profile.high[0]))
+        improvement = None if group is reference else probability_of_improvement(scores, theirs)
+        verdict = "" if improvement is None else (
+            "undecided" if not improvement.defined or improvement.low <= 0.5 <= improvement.high
+            else "better" if improvement.low > 0.5 else "worse")
+        rows.append(TransferAggregate(group.name, scores.shape[0], scores.shape[1], interquartile_mean(scores),
+                                      share, improvement, verdict))
+    return reference.name, rows
 
 
 def _seed_held_out(group: Group) -> list[float]:

@@ -1,5 +1,6 @@
 """The paper's figures (docs/figures.md): fitness kinetics (Fig. 6), per-body fitness (Fig. 7a), training
-vs test boxplots (Fig. 7b), ablation curves (Fig. 8), and every body's forward displacement.
+vs test boxplots (Fig. 7b), ablation curves (Fig. 8), every body's forward displacement, and the
+held-out bodies' performance profiles.
 
 Each function returns a matplotlib ``Figure`` drawn on an Agg canvas (no pyplot, no global
 state, no display needed); ``save_figure`` writes it as PNG and PDF.
@@ -8,21 +9,28 @@ state, no display needed); ``save_figure`` writes it as PNG and PDF.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
+from itertools import chain, count
 from pathlib import Path
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import hsv_to_rgb, to_hex, to_rgb
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import FixedLocator, FuncFormatter, MaxNLocator
 
 from decloco.controllers import CONTROLLERS
 from decloco.atomic import atomic_output
 from decloco.reporting.evaluation import GROUP_TITLES, GROUPS, TRANSFER_THRESHOLDS_M, Report
 from decloco.reporting.runs import running_best, running_worst
+from decloco.reporting.statistics import percentile_bands, performance_profile, trim_mean
 
-GROUP_COLOURS = {"train": "#1f77b4", "test": "#ff7f0e", "other": "#7f7f7f"}
+# The Okabe–Ito palette (colour-blind safe), as the registry's kinds use it.
+GROUP_COLOURS = {"train": "#0072B2", "test": "#E69F00", "other": "#999999"}
+SPARE_COLOURS = ("#999999", "#F0E442", "#7F3C8D", "#11A579", "#3969AC", "#E73F74")  # kinds outside the registry
+KINETICS_COLOUR, CENTRE_COLOUR = "#0072B2", "#D55E00"
 SYMLOG_THRESHOLD = 1.0  # fitness terms are O(1): linear within ±1, logarithmic beyond
 
 
@@ -32,12 +40,12 @@ def kinetics_figure(generations: dict[str, np.ndarray], title: str) -> Figure:
     figure, axes = _figure()
     x = generations["generation"]
     best, worst = running_best(generations), running_worst(generations)
-    axes.fill_between(x, worst, best, color="#1f77b4", alpha=0.2, label="worst to best seen so far")
-    axes.plot(x, generations["median"], color="#1f77b4", linewidth=1.8, label="median of the generation")
-    axes.plot(x, best, color="#1f77b4", linewidth=0.8, linestyle="--", label="best so far")
+    axes.fill_between(x, worst, best, color=KINETICS_COLOUR, alpha=0.2, label="worst to best seen so far")
+    axes.plot(x, generations["median"], color=KINETICS_COLOUR, linewidth=1.8, label="median of the generation")
+    axes.plot(x, best, color=KINETICS_COLOUR, linewidth=0.8, linestyle="--", label="best so far")
     measured, centre = _centre(generations)
     if measured.any():
-        axes.plot(x[measured], centre[measured], color="#d62728", marker="o", markersize=3, linewidth=1.4,
+        axes.plot(x[measured], centre[measured], color=CENTRE_COLOUR, marker="o", markersize=3, linewidth=1.4,
                   label="centre, perturbed episodes")
     axes.set(xlabel="generation", ylabel="fitness", title=title)
     axes.xaxis.set_major_locator(MaxNLocator(integer=True))  # generations are whole numbers
@@ -46,45 +54,102 @@ def kinetics_figure(generations: dict[str, np.ndarray], title: str) -> Figure:
     return figure
 
 
-def ablation_figure(curves: Sequence[tuple[str, str, dict[str, np.ndarray]]]) -> Figure:
-    """Fig. 8: several runs on one symlog axis. curves: (label, controller name, generations).
+@dataclass(frozen=True)
+class Series:
+    """One group of runs in a figure: its label, its controller kind (the colour) and each seed's
+    generations (column name -> (generations,) array)."""
 
-    The legend names each run once (its median's colour) and the line styles once; with many
-    runs it stands beside the axes, not over the curves."""
-    many = len(curves) > 4
-    figure, axes = _figure(width=9.6 if many else 6.4)
-    palette = iter(["#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#ff7f0e"] * 8)
-    used: set[str] = set()
-    styles: dict[str, Line2D] = {}
-    for label, controller, generations in curves:
-        # Each controller keeps its registry colour; a second run of one gets a new colour.
-        colour = CONTROLLERS[controller].colour if controller in CONTROLLERS and controller not in used else None
-        colour = colour or next(palette)
-        used.add(controller)
-        x = generations["generation"]
-        axes.fill_between(x, running_worst(generations), running_best(generations), color=colour, alpha=0.12)
-        axes.plot(x, generations["median"], color=colour, linewidth=1.8, label=label)
-        measured, centre = _centre(generations)
-        if measured.any():  # the distribution's own progress, in place of the luckiest sample
-            axes.plot(x[measured], centre[measured], color=colour, linewidth=1.0, linestyle=":", marker="o",
-                      markersize=2.5, label=f"_{label}: centre, perturbed")
-            styles["centre, perturbed"] = Line2D([], [], color="grey", linewidth=1.0, linestyle=":", marker="o",
-                                                 markersize=2.5)
-        else:
-            axes.plot(x, running_best(generations), color=colour, linewidth=0.8, linestyle="--",
-                      label=f"_{label}: best so far")
-            styles["best so far"] = Line2D([], [], color="grey", linewidth=0.8, linestyle="--")
-    axes.set_yscale("symlog", linthresh=SYMLOG_THRESHOLD)
-    axes.xaxis.set_major_locator(MaxNLocator(integer=True))
-    axes.set(xlabel="generation", ylabel="fitness (symlog)",
-             title="Fitness kinetics by controller (band: worst to best seen so far)")
-    handles, labels = axes.get_legend_handles_labels()
-    handles += [Line2D([], [], color="grey", linewidth=1.8), *styles.values()]
-    labels += ["(solid) median", *(f"({'dotted' if 'centre' in name else 'dashed'}) {name}" for name in styles)]
-    if many:
-        axes.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="x-small")
-    else:
-        axes.legend(handles, labels, loc="best", fontsize="small")
+    label: str
+    controller: str
+    runs: Sequence[dict[str, np.ndarray]]
+
+
+def budget_panels(series: Sequence[tuple[tuple[int, int], Series]]) -> list[tuple[str, list[Series]]]:
+    """Figure 8's panels: the series grouped by their budget (population size, generations), the
+    smallest budget first, each titled by it; a series is never drawn beside another budget's."""
+    panels: dict[tuple[int, int], list[Series]] = {}
+    for budget, one in series:
+        panels.setdefault(budget, []).append(one)
+    return [(f"population {popsize or '?'}, {generations} generations", members)
+            for (popsize, generations), members in sorted(panels.items(), key=lambda item: (item[0][0] * item[0][1], item[0]))]
+
+
+def series_colours(kinds: Sequence[str]) -> list[str]:
+    """A colour per series, never one twice: the first series of a kind takes the registry's
+    colour, later ones shades of it (mixed with white, then with black, further each time);
+    a kind outside the registry takes the next of ``SPARE_COLOURS``."""
+    colours: list[str] = []
+    seen: dict[str, int] = {}
+    spare = (to_hex(colour) for colour in SPARE_COLOURS)
+    for kind in kinds:
+        index = seen.get(kind, 0)
+        seen[kind] = index + 1
+        base = CONTROLLERS[kind].colour if kind in CONTROLLERS else None
+        shades = (_shade(base, shade) for shade in range(index, 9)) if base is not None else ()
+        hues = (to_hex(hsv_to_rgb((0.618034 * step % 1.0, 0.65, 0.75))) for step in count(1))  # the last resort
+        colours.append(next(colour for colour in chain(shades, spare, hues) if colour not in colours))
+    return colours
+
+
+def _shade(colour: str, index: int) -> str:
+    """``colour`` itself (index 0), then mixed with 50 % white, 50 % black, 75 % white, 75 % black, ..."""
+    if index == 0:
+        return to_hex(colour)
+    rgb = np.array(to_rgb(colour))
+    amount = min(0.5 + 0.25 * ((index - 1) // 2), 0.9)
+    target = 1.0 if index % 2 else 0.0
+    return to_hex(np.clip(rgb + (target - rgb) * amount, 0, 1))
+
+
+def _seed_band(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(IQM over seeds, 95 % band low, high) per generation of a (seeds, generations) matrix:
+    whole curves resampled by seed (NaN bands with one seed)."""
+    iqm = trim_mean(matrix, 0.25, axis=0)
+    if matrix.shape[0] < 2:
+        return iqm, np.full_like(iqm, np.nan), np.full_like(iqm, np.nan)
+    low, high = percentile_bands(matrix.T, lambda seeds, axis=-1: trim_mean(seeds, 0.25, axis=axis))
+    return iqm, low, high
+
+
+def ablation_figure(panels: Sequence[tuple[str, Sequence[Series]]]) -> Figure:
+    """Fig. 8: fitness kinetics by controller, one symlog panel per budget (``panels``: title,
+    series). Each seed's median fitness per generation is a thin line; the series' IQM over its
+    seeds (over the generations every seed reached) is bold, with its 95 % bootstrap band over
+    seeds. Colours from the registry, never reused (``series_colours``); the legend stands below
+    the panels, outside every axes."""
+    panels = [(title, list(series)) for title, series in panels if series]
+    width = max(6.4, 4.8 * len(panels))
+    figure = Figure(figsize=(width, 4.8), layout="constrained")
+    FigureCanvasAgg(figure)
+    grid = figure.subplots(1, len(panels), squeeze=False)[0]
+    colours = iter(series_colours([one.controller for _, series in panels for one in series]))
+    handles = []
+    for axes, (title, series) in zip(grid, panels):
+        axes.grid(True, alpha=0.3)
+        for one in series:
+            colour = next(colours)
+            for generations in one.runs:
+                axes.plot(generations["generation"], generations["median"], color=colour, linewidth=0.7, alpha=0.55)
+            reached = min(len(generations["generation"]) for generations in one.runs)
+            x = one.runs[0]["generation"][:reached]
+            matrix = np.array([np.asarray(generations["median"], dtype=float)[:reached] for generations in one.runs])
+            iqm, low, high = _seed_band(matrix)
+            if np.isfinite(low).any():
+                axes.fill_between(x, low, high, color=colour, alpha=0.2, linewidth=0)
+            seeds = len(one.runs)
+            handles.append(axes.plot(x, iqm, color=colour, linewidth=2.2,
+                                     label=f"{one.label} ({seeds} seed{'s' * (seeds > 1)})")[0])
+        axes.set_yscale("symlog", linthresh=SYMLOG_THRESHOLD)
+        _symlog_ticks(axes)
+        axes.xaxis.set_major_locator(MaxNLocator(integer=True))
+        axes.set(xlabel="generation", ylabel="median fitness of the generation (symlog)", title=title)
+    handles += [Line2D([], [], color="grey", linewidth=0.7, alpha=0.55),
+                Patch(facecolor="grey", alpha=0.2)]
+    labels = [handle.get_label() for handle in handles[:-2]] + [
+        "thin: one seed; bold: IQM over seeds", "band: 95 % bootstrap over seeds"]
+    figure.legend(handles, labels, loc="outside lower center", ncol=_legend_columns(width, len(labels)),
+                  fontsize="small")
+    figure.suptitle("Fitness kinetics by controller (Figure 8)")
     return figure
 
 
@@ -156,36 +221,58 @@ def displacement_figure(report: Report, title: str) -> Figure:
     return figure
 
 
-def transfer_histogram(models: dict[str, tuple[str, Sequence[float]]], body_set: str) -> Figure:
-    """Each model's median dx on every held-out body: an outlined histogram per model on shared
-    bins (left) and the share of bodies reaching at least each dx (right), the transfer
-    thresholds marked. models: name -> (controller name, per-body dx). A lone model of its
-    controller keeps the registry colour; several of one controller get distinct colours."""
-    figure = Figure(figsize=(11.0, 4.4), layout="constrained")
+def transfer_figure(pools: dict[str, dict[str, tuple[str, np.ndarray]]], body_set: str) -> Figure:
+    """The held-out bodies, model by model: per training pool, a panel of performance profiles
+    (the share of (seed, body) pairs whose median dx reaches at least each distance, with its
+    95 % bootstrap band over bodies), and below them every group's (seed, body) scores as a
+    horizontal box plot sorted by median. pools: pool title -> group name -> (controller,
+    (seeds, bodies) median dx). Each group has one colour in every panel, never another's."""
+    pools = {title: groups for title, groups in pools.items() if groups}
+    names = [name for groups in pools.values() for name in groups]
+    kinds = [controller for groups in pools.values() for controller, _ in groups.values()]
+    colour = dict(zip(names, series_colours(kinds)))
+    scores = {name: np.atleast_2d(np.asarray(dx, dtype=float)) for groups in pools.values()
+              for name, (_, dx) in groups.items()}
+    every = np.concatenate([matrix.ravel() for matrix in scores.values()])
+    low, high = np.nanquantile(every, [0.01, 0.99])
+    thresholds = np.linspace(min(low, -0.1), max(high, 0.5), 121)
+    columns = len(pools)
+    figure = Figure(figsize=(max(11.0, 4.2 * columns), 4.0 + 0.32 * len(names) + 3.2), layout="constrained")
     FigureCanvasAgg(figure)
-    counts, shares = figure.subplots(1, 2)
-    values = np.concatenate([np.asarray(dx, dtype=float) for _, dx in models.values()])
-    bins = np.linspace(min(values.min(), -0.1), max(values.max(), 0.3), 25)
-    controllers = [controller for controller, _ in models.values()]
-    palette = iter(["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
-                    "#bcbd22", "#17becf"] * 4)
-    for name, (controller, dx) in models.items():
-        lone = controllers.count(controller) == 1 and controller in CONTROLLERS
-        colour = CONTROLLERS[controller].colour if lone else next(palette)
-        dx = np.sort(np.asarray(dx, dtype=float))
-        counts.hist(dx, bins=bins, histtype="step", linewidth=1.6, color=colour)
-        shares.step(dx, 1.0 - np.arange(len(dx)) / len(dx), where="pre", linewidth=1.6, color=colour,
-                    label=f"{name}: median {np.median(dx):+.2f} m")
-    for axes in (counts, shares):
-        axes.grid(True, alpha=0.3)
+    mosaic = [[f"pool {index}" for index in range(columns)], ["box"] * columns]
+    axes = figure.subplot_mosaic(mosaic, height_ratios=[3.2, max(2.4, 0.32 * len(names))])
+    bodies = next(iter(scores.values())).shape[1]
+    for index, (title, groups) in enumerate(pools.items()):
+        panel = axes[f"pool {index}"]
+        panel.grid(True, alpha=0.3)
+        for name in groups:
+            profile = performance_profile(scores[name], thresholds)
+            if np.isfinite(profile.low).any():
+                panel.fill_between(thresholds, profile.low, profile.high, color=colour[name], alpha=0.18, linewidth=0)
+            panel.plot(thresholds, profile.share, color=colour[name], linewidth=1.8, label=name)
         for threshold in TRANSFER_THRESHOLDS_M:
-            axes.axvline(threshold, color="#7f7f7f", linestyle=":", linewidth=1)
-    per_model = len(values) // max(len(models), 1)
-    counts.set(xlabel="median forward displacement dx in 6 s (m), per body", ylabel="bodies",
-               title=f"Held-out bodies ({body_set}, {per_model} per model)")
-    shares.set(xlabel="dx (m)", ylabel="share of held-out bodies reaching at least dx", ylim=(0, 1.02),
-               title="Share of bodies that walk at least this far")
-    shares.legend(loc="upper right", fontsize="x-small")
+            panel.axvline(threshold, color="#7f7f7f", linestyle=":", linewidth=1)
+        panel.set(xlabel="median dx in 6 s (m)", ylabel="share of (seed, body) reaching it", ylim=(0, 1.02),
+                  title=f"trained on {title}")
+    box = axes["box"]
+    order = sorted(names, key=lambda name: float(np.median(scores[name])))
+    drawn = box.boxplot([scores[name].ravel() for name in order], orientation="horizontal", patch_artist=True,
+                        widths=0.6, medianprops={"color": "black"},
+                        flierprops={"marker": ".", "markersize": 3, "alpha": 0.5})
+    for patch, name in zip(drawn["boxes"], order):
+        patch.set_facecolor(colour[name])
+    box.set_yticks(range(1, len(order) + 1),
+                   [f"{name} ({scores[name].shape[0]} × {scores[name].shape[1]})" for name in order])
+    for threshold in TRANSFER_THRESHOLDS_M:
+        box.axvline(threshold, color="#7f7f7f", linestyle=":", linewidth=1)
+    box.axvline(0.0, color="black", linewidth=0.6)
+    box.grid(True, axis="x", alpha=0.3)
+    box.set(xlabel="median dx in 6 s (m) of each (seed, body), sorted by the median over them",
+            xlim=(min(low, -0.1) - 0.05, max(high, 0.5) + 0.05))
+    figure.legend([Line2D([], [], color=colour[name], linewidth=2.2) for name in names], names,
+                  loc="outside lower center", ncol=min(6, len(names)), fontsize="small")
+    figure.suptitle(f"Held-out bodies ({body_set}, {bodies} bodies): bands are 95 % bootstrap intervals over bodies; "
+                    f"dotted: {', '.join(f'{t:g}' for t in TRANSFER_THRESHOLDS_M)} m")
     return figure
 
 
@@ -214,6 +301,26 @@ def _centre(generations: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]
     if centre is None:
         centre = np.full(len(generations["generation"]), np.nan)
     return np.isfinite(centre), centre
+
+
+def _legend_columns(width: float, entries: int, per_column: float = 2.6) -> int:
+    """As many legend columns as fit across a figure ``width`` inches wide, at most ``entries``."""
+    return max(1, min(entries, int(width // per_column)))
+
+
+def _symlog_ticks(axes) -> None:
+    """Labelled ticks on a symlog axis at 0, ±0.5 and ±1, 2, 5 × 10^k inside its limits
+    (matplotlib's own symlog locator labels only the powers of ten: two ticks on a fitness axis
+    from −1.5 to 0.5); the 2s, then the 5s, then the halves drop out until at most 9 remain."""
+    low, high = axes.get_ylim()
+    for kept, halves in (((1, 2, 5), True), ((1, 5), True), ((1,), True), ((1,), False)):
+        magnitudes = [m * 10.0 ** k for k in range(0, 7) for m in kept] + [0.5] * halves
+        ticks = sorted({0.0, *magnitudes, *(-m for m in magnitudes)})
+        ticks = [t for t in ticks if low <= t <= high]
+        if len(ticks) <= 9:
+            break
+    axes.yaxis.set_major_locator(FixedLocator(ticks))
+    axes.yaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
 
 
 def _fitness_scale(axes, values: np.ndarray) -> None:

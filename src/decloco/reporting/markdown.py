@@ -18,7 +18,7 @@ from decloco.controllers import CONTROLLERS
 from decloco.reporting.claims import (
     GENERALIST, PHYSICS_HELD_OUT_MARGIN_M, PHYSICS_SIX_MARGIN_M, body_aware_groups, input_comparisons, GENERALIST_RATIO, GENERALIST_SHARE, GENERALIST_SHARE_M, GOAL_DISTANCE_M, GOAL_RATIO, SIX, STRETCH_OF_SPECIALIST,
     generalist_check, goal_check, number, paper_claims, percent, physics_comparisons, pool_comparisons, seed_means, specialist_gaps,
-    train_test, transfer_rows,
+    train_test, transfer_aggregates, transfer_rows,
 )
 
 from decloco.reporting.budget import (
@@ -172,6 +172,19 @@ def _transfer_section(study: Study) -> list[str]:
                           _cell(row.held_out_xy), _cell(row.share_forward, ".0%"),
                           *(_cell(row.test_xy[body]) for body in TEST_BODIES)))
     lines += ["", f"One seed: a value without an interval; n/a: a ratio over a training median below {RATIO_MIN_TRAINING_M:g} m.", ""]
+    reference, aggregates = transfer_aggregates(study)
+    lines += [f"Over every (seed, held-out body) pair, as rliable aggregates them: the interquartile mean (IQM) of the "
+              f"median dx (m), the share of pairs reaching {low:g} m (the performance profile there; "
+              f"`results/transfer_held_out.png` draws it at every distance), and the probability of improvement "
+              f"over {reference}, P(group > {reference}): per body, the share of seed pairs where the group's median dx "
+              "is higher (a tie counts one half), averaged over the bodies. Intervals: 95 % percentile bootstrap over "
+              "bodies, each body's seeds resampled together (scipy.stats.bootstrap, 10,000 resamples, seeded 0), so a "
+              "one-seed group has one too. Better or worse: the interval of P lies above or below 0.5.", "",
+              _row("group", "seeds × bodies", "IQM", f"≥ {low:g} m", f"P(group > {reference})", "verdict"),
+              "|---|---:|---:|---:|---:|---|"]
+    lines += [_row(a.group, f"{a.seeds} × {a.bodies}", _cell(a.iqm), _cell(a.share_low, ".0%"),
+                   "—" if a.improvement is None else _cell(a.improvement), a.verdict or "—") for a in aggregates]
+    lines.append("")
     comparisons = pool_comparisons(study)
     if comparisons:
         lines += ["Which pool transfers best: each generalist group's held-out median dx against the shipped group "

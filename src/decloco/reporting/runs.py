@@ -99,6 +99,14 @@ class Run:
     def controller_name(self) -> str:
         return self.best.controller.name
 
+    @property
+    def budget(self) -> tuple[int, int]:
+        """(population size, planned generations) its config records; where it records none,
+        (0, the generations its log holds)."""
+        run = self.best.metadata.get("config", {}).get("run", {})
+        logged = int(self.generations["generation"][-1]) if len(self.generations.get("generation", ())) else 0
+        return int(run.get("popsize", 0) or 0), int(run.get("generations", logged) or logged)
+
     @cached_property
     def pool_bodies(self) -> tuple[Body, ...]:
         """Every body the run trained on (its ``[run] bodies`` resolved), once."""

@@ -104,14 +104,116 @@ def percentile_interval(samples: tuple, statistic, *, paired: bool = False) -> t
     ``BOOTSTRAP_SEED`` so the same data always give the same interval and a report regenerates
     exactly); each sample resampled on its own, or the samples' elements together as pairs
     (``paired``). A statistic that is NaN on some resample gives NaN ends (no interval)."""
+    low, high = percentile_bands(samples, statistic, paired=paired)
+    return float(low), float(high)
+
+
+def percentile_bands(samples, statistic, *, paired: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """``percentile_interval`` of a statistic with one or more outputs: (low, high) arrays, NaN
+    where some resample's output is NaN. ``samples`` a tuple of arrays, or one array whose last
+    axis is resampled (its leading axes are outputs, resampled with the same indices)."""
     from scipy.stats import bootstrap
 
+    samples = (samples,) if isinstance(samples, np.ndarray) else tuple(samples)
     result = bootstrap(samples, statistic, n_resamples=BOOTSTRAP_RESAMPLES, confidence_level=BOOTSTRAP_LEVEL,
                        method="percentile", paired=paired, vectorized=True, axis=-1,
                        random_state=np.random.default_rng(BOOTSTRAP_SEED))
-    if not np.all(np.isfinite(result.bootstrap_distribution)):
-        return float("nan"), float("nan")
-    return float(result.confidence_interval.low), float(result.confidence_interval.high)
+    broken = ~np.all(np.isfinite(result.bootstrap_distribution), axis=-1)
+    low, high = (np.where(broken, np.nan, bound) for bound in result.confidence_interval)
+    return low, high
+
+
+# Aggregates over (seeds, bodies) score matrices, as rliable defines them (Agarwal et al., NeurIPS
+# 2021): the interquartile mean, the performance profile and the probability of improvement. The
+# intervals resample the bodies, each body's seeds together (a percentile bootstrap over bodies by
+# scipy.stats.bootstrap; docs/study.md), because the bodies, not the one to three
+# seeds, are where most of the spread is. rliable itself is not a dependency: its pin of arch < 8
+# cannot import beside pandas 3, which the rest of the stack brings.
+
+
+def _scores(scores) -> np.ndarray:
+    """A (seeds, bodies) float array: one seed's bodies may come as a 1-D array."""
+    a = np.asarray(scores, dtype=np.float64)
+    a = a[None, :] if a.ndim == 1 else a
+    if a.ndim != 2 or a.size == 0:
+        raise ValueError(f"scores must be a non-empty (seeds, bodies) array, got shape {np.shape(scores)}")
+    return a
+
+
+def _over_bodies(scores: np.ndarray, per_body_statistic, *outputs) -> tuple[np.ndarray, np.ndarray]:
+    """Bootstrap bands of ``per_body_statistic(matrix)`` where the bodies are resampled with each
+    body's column (its seeds) kept together: the seeds' rows go in as paired samples."""
+    if scores.shape[1] < 2:
+        nan = np.full(np.shape(per_body_statistic(scores)), np.nan)
+        return nan, nan
+
+    def statistic(*rows, axis=-1):
+        stacked = np.moveaxis(np.stack(rows), axis if axis < 0 else axis + 1, -1)  # (seeds, ..., bodies)
+        return per_body_statistic(stacked)
+
+    return percentile_bands(tuple(scores), statistic, paired=True)
+
+
+def trim_mean(values, proportion: float, axis=0):
+    """scipy.stats.trim_mean, imported when first used (scipy is slow to import)."""
+    from scipy.stats import trim_mean as scipy_trim_mean
+
+    return scipy_trim_mean(values, proportion, axis=axis)
+
+
+def _interquartile_mean(matrix: np.ndarray) -> np.ndarray:
+    """The mean of the middle 50 % of every (seed, body) score (rliable's IQM), over the leading
+    seed axis and the trailing body axis; any middle axes are resamples."""
+    flat = np.moveaxis(matrix, 0, -2).reshape(*matrix.shape[1:-1], -1)
+    return trim_mean(flat, 0.25, axis=-1)
+
+
+def interquartile_mean(scores) -> Interval:
+    """rliable's IQM of a (seeds, bodies) score matrix: the mean of the middle 50 % of its
+    scores (scipy.stats.trim_mean, 25 % cut from each end), with its 95 % bootstrap interval over
+    bodies (no interval with one body)."""
+    a = _scores(scores)
+    low, high = _over_bodies(a, _interquartile_mean)
+    return Interval(float(_interquartile_mean(a)), float(low), float(high))
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A performance profile: at each threshold, the share of (seed, body) scores at or above
+    it, with its 95 % bootstrap band over bodies (NaN with one body)."""
+
+    thresholds: np.ndarray
+    share: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+
+
+def performance_profile(scores, thresholds) -> Profile:
+    """rliable's performance profile of a (seeds, bodies) score matrix at ``thresholds`` ("the
+    share of bodies that walk at least this far", over every seed), with bootstrap bands."""
+    a, taus = _scores(scores), np.asarray(thresholds, dtype=np.float64).ravel()
+
+    def share(matrix):  # (seeds, ..., bodies) -> (thresholds, ...)
+        reached = matrix[..., None] >= taus
+        return np.moveaxis(reached.mean(axis=(0, -2)), -1, 0)
+
+    low, high = _over_bodies(a, share)
+    return Profile(taus, share(a), low, high)
+
+
+def probability_of_improvement(scores, other) -> Interval:
+    """rliable's probability of improvement P(X > Y) of a method X over Y on the same bodies:
+    per body, the share of (seed of X, seed of Y) pairs where X scores higher, a tie counting one
+    half (the Mann-Whitney U over the pairs, scaled to [0, 1]), averaged over the bodies; its 95 %
+    interval resamples the bodies. ``scores`` and ``other`` are (seeds, bodies) matrices with the
+    same bodies in the same order; the seed counts may differ."""
+    x, y = _scores(scores), _scores(other)
+    if x.shape[1] != y.shape[1]:
+        raise ValueError(f"the two methods must score the same bodies: {x.shape[1]} against {y.shape[1]}")
+    pairs = x[:, None, :] - y[None, :, :]
+    per_body = ((pairs > 0).mean(axis=(0, 1)) + 0.5 * (pairs == 0).mean(axis=(0, 1)))
+    low, high = _over_bodies(per_body[None, :], lambda matrix: matrix.mean(axis=(0, -1)))
+    return Interval(float(per_body.mean()), float(low), float(high))
 
 
 def bootstrap_mean(values) -> Interval:
@@ -161,14 +263,23 @@ def bootstrap_ratio(numerator, denominator) -> Interval:
     return Interval(value, *percentile_interval((top, bottom), _ratio_of_means, paired=True))
 
 
+ONE_SEED = "untested (one seed)"
+
+
+def unverdicted(point: str) -> str:
+    """What a rule that needs an interval says of one seed: ``ONE_SEED``, no verdict word; the
+    numbers beside it say where its one value lies (``point``, the way it falls, is not shown)."""
+    return ONE_SEED
+
+
 def decide(intervals, threshold: float) -> str:
     """One verdict for "every statistic is at least ``threshold``": 'holds' when every interval
     lies at or above it, 'does not hold' when one lies wholly below, else 'undecided'. With one
-    seed (no interval) the point values decide, and the verdict says it was not tested."""
+    seed (no interval) there is no verdict: 'untested (one seed)'."""
     intervals = list(intervals)
     if not all(interval.defined for interval in intervals):
         point = all(interval.value >= threshold for interval in intervals)
-        return ("holds" if point else "does not hold") + " (one seed: untested)"
+        return unverdicted("holds" if point else "does not hold")
     if all(interval.low >= threshold for interval in intervals):
         return "holds"
     return "does not hold" if any(interval.high < threshold for interval in intervals) else "undecided"

@@ -28,7 +28,7 @@ from decloco.evolution.rundir import CSV_FILE
 from decloco.evolution.schedule import measured_bodies
 from decloco.reporting import figures, markdown
 from decloco.reporting.budget import budget_groups, kinetics
-from decloco.reporting.claims import GENERALIST, SIX
+from decloco.reporting.claims import GENERALIST, SIX, held_out_scores
 from decloco.reporting.episode_cache import EpisodeCache
 from decloco.reporting.evaluation import Report, evaluate_solutions, select_bodies
 from decloco.reporting.manifest import TRANSFER_ROLES, read_manifest
@@ -145,10 +145,10 @@ def _budget_figures(study: Study, folder: Path) -> dict[str, list[Path]]:
         written[group.name] = _paper_figures(
             selected, name, f"{name}, generation {at.done} of {at.planned}",
             [folder / f"paper_budget_fig{figure}_{group.name}" for figure in ("6", "7a", "7b")])
-    if len(groups) > 1:
-        curves = [(f"{group.name} s{result.seed}", result.run.controller_name, result.run.generations)
-                  for group in groups for result in group.runs]
-        written[""] = figures.save_figure(figures.ablation_figure(curves), folder / "paper_budget_fig8",
+    if len(groups) > 1:  # one panel: these groups share the paper's budget
+        panels = [(f"the paper's budget: population {groups[0].runs[0].run.budget[0]}, "
+                   f"{groups[0].runs[0].run.budget[1]} generations planned", [_series(group) for group in groups])]
+        written[""] = figures.save_figure(figures.ablation_figure(panels), folder / "paper_budget_fig8",
                                           formats=("png",), dpi=80)
     return written
 
@@ -165,11 +165,11 @@ def _paper_figures(selected: RunResult, name: str, kinetics_name: str, stems: li
 
 def _figures(study: Study, folder: Path) -> list[Path]:
     written: list[Path] = []
-    curves = [(f"{group.name} s{result.seed}", result.run.controller_name, result.run.generations)
-              for group in study.groups if group.role in ("shipped", "baseline")
-              and group.name not in study.paper_budget for result in group.runs]  # those have their own Figure 8
-    if curves:
-        written += figures.save_figure(figures.ablation_figure(curves), folder / "fig8_ablation", formats=("png",), dpi=80)
+    ablation = [(group.runs[0].run.budget, _series(group)) for group in study.groups
+                if group.role in ("shipped", "baseline") and group.name not in study.paper_budget]  # those have their own
+    if ablation:
+        written += figures.save_figure(figures.ablation_figure(figures.budget_panels(ablation)),
+                                       folder / "fig8_ablation", formats=("png",), dpi=80)
     goal = study.group(study.goal)
     selected = goal.selected
     written += _paper_figures(selected, goal.name, goal.name, [
@@ -179,11 +179,17 @@ def _figures(study: Study, folder: Path) -> list[Path]:
             figures.displacement_figure(group.selected.report, f"Forward displacement: {group.label}"),
             folder / f"displacement_{group.name}", formats=("png",), dpi=80)
     if study.transfer_groups:
-        held_out = {group.name: (group.selected.run.controller_name,
-                                 [body.median("displacement_x")[0] for body in group.selected.transfer.group("other")])
-                    for group in study.transfer_groups}
-        written += figures.save_figure(figures.transfer_histogram(held_out, study.transfer_set),
+        pools: dict[str, dict] = {}
+        for group in study.transfer_groups:
+            first = group.runs[0].run
+            pools.setdefault(f"{', '.join(first.best.training_bodies)} ({len(first.pool)})", {})[group.name] = (
+                first.controller_name, held_out_scores(group))
+        written += figures.save_figure(figures.transfer_figure(pools, study.transfer_set),
                                        folder / "transfer_held_out", formats=("png",), dpi=80)
     return written
+
+
+def _series(group: Group) -> figures.Series:
+    return figures.Series(group.name, group.runs[0].run.controller_name, [result.run.generations for result in group.runs])
 
 
