@@ -204,3 +204,23 @@ def test_a_symlog_fitness_axis_labels_more_than_the_powers_of_ten():
     figure.canvas.draw()
     labels = [label.get_text() for label in figure.axes[0].get_yticklabels()]
     assert {"0", "-0.5", "-1"} <= set(labels) and len(labels) <= 9
+
+
+def test_the_summary_figure_draws_each_kinds_profile_once_in_its_registry_colour():
+    from matplotlib.colors import to_hex
+
+    from decloco.controllers import CONTROLLERS
+    from decloco.reporting import figures
+    from decloco.reporting.statistics import performance_profile
+
+    rng = np.random.default_rng(1)
+    kinds = {"decloco": ("decloco-implicitfast", rng.normal(0.1, 0.2, (2, 40))),
+             "wave": ("wave-four", rng.normal(0.2, 0.2, (3, 40))), "cpg": ("cpg-four", rng.normal(0.0, 0.2, (1, 40)))}
+    figure = figures.summary_figure(kinds, "generated:40:9")
+    (axes,) = figure.axes
+    lines = [line for line in axes.get_lines() if line.get_linewidth() == 2.0]
+    assert [to_hex(line.get_color()) for line in lines] == [CONTROLLERS[kind].colour.lower() for kind in kinds]
+    share = performance_profile(kinds["wave"][1], [0.15]).share[0]
+    assert lines[1].get_label() == f"wave: {share:.0%}\n(wave-four, 3 seeds)"
+    assert lines[1].get_ydata() == pytest.approx(performance_profile(kinds["wave"][1], lines[1].get_xdata()).share)
+    _legend_clear_of_every_axes(figure)

@@ -276,6 +276,35 @@ def transfer_figure(pools: dict[str, dict[str, tuple[str, np.ndarray]]], body_se
     return figure
 
 
+def summary_figure(kinds: dict[str, tuple[str, np.ndarray]], body_set: str) -> Figure:
+    """README's front-page figure: per controller kind, the held-out performance profile of its
+    group that transfers best (zero-shot: no search on these bodies), with its 95 % bootstrap
+    band over bodies. kinds: controller -> (group name, (seeds, bodies) median dx)."""
+    figure, axes = _figure(width=9.0, height=4.0)
+    every = np.concatenate([np.ravel(dx) for _, dx in kinds.values()])
+    low, high = np.nanquantile(every, [0.01, 0.99])
+    thresholds = np.linspace(min(low, -0.1), max(high, 0.5), 121)
+    walk = TRANSFER_THRESHOLDS_M[0]
+    for colour, (kind, (group, dx)) in zip(series_colours(list(kinds)), kinds.items()):
+        scores = np.atleast_2d(np.asarray(dx, dtype=float))
+        profile = performance_profile(scores, thresholds)
+        if np.isfinite(profile.low).any():
+            axes.fill_between(thresholds, profile.low, profile.high, color=colour, alpha=0.18, linewidth=0)
+        reached = performance_profile(scores, [walk]).share[0]
+        seeds = scores.shape[0]
+        axes.plot(thresholds, profile.share, color=colour, linewidth=2.0,
+                  label=f"{kind}: {reached:.0%}\n({group}, {seeds} seed{'s' * (seeds > 1)})")
+    for threshold in TRANSFER_THRESHOLDS_M:
+        axes.axvline(threshold, color="#7f7f7f", linestyle=":", linewidth=1)
+    bodies = np.atleast_2d(next(iter(kinds.values()))[1]).shape[1]
+    axes.set(xlabel="median forward displacement dx in 6 s (m)", ylabel="share of (seed, body) reaching it",
+             ylim=(0, 1.02))
+    figure.suptitle(f"Zero-shot on {bodies} bodies nobody trained on ({body_set}), each kind's best group\n"
+                    f"band: 95 % bootstrap over bodies; in the legend, the share reaching {walk:g} m", fontsize="medium")
+    figure.legend(loc="outside right lower", fontsize="small")
+    return figure
+
+
 def save_figure(figure: Figure, stem: str | Path, *, formats: Sequence[str] = ("png", "pdf"),
                 dpi: int = 150) -> list[Path]:
     """Write ``stem``.png and ``stem``.pdf (or the given ``formats``), each atomically; returns the paths."""

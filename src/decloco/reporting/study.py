@@ -32,7 +32,7 @@ from decloco.reporting.claims import GENERALIST, SIX, held_out_scores
 from decloco.reporting.episode_cache import EpisodeCache
 from decloco.reporting.evaluation import Report, evaluate_solutions, select_bodies
 from decloco.reporting.manifest import TRANSFER_ROLES, read_manifest
-from decloco.reporting.results import Group, RunResult, Study
+from decloco.reporting.results import Group, RunResult, Study, held_out_median
 from decloco.reporting.runs import Run
 
 
@@ -186,6 +186,14 @@ def _figures(study: Study, folder: Path) -> list[Path]:
                 first.controller_name, held_out_scores(group))
         written += figures.save_figure(figures.transfer_figure(pools, study.transfer_set),
                                        folder / "transfer_held_out", formats=("png",), dpi=80)
+        best: dict[str, Group] = {}  # per kind, the group with the highest held-out median (seed mean)
+        for group in study.transfer_groups:
+            kind = group.runs[0].run.controller_name
+            if kind not in best or held_out_median(group) > held_out_median(best[kind]):
+                best[kind] = group
+        kinds = {kind: (group.name, held_out_scores(group)) for kind, group in best.items()}
+        written += figures.save_figure(figures.summary_figure(kinds, study.transfer_set),
+                                       folder / "summary_held_out", formats=("png",), dpi=100)
     return written
 
 
