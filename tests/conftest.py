@@ -19,6 +19,19 @@ needs_training = pytest.mark.skipif(
     reason="trains: needs torch, EvoTorch and Ray, which this Python does not have")
 
 
+# make test's two workers take whole files (--dist loadfile) in collection order, each the next
+# file when it is free: the slowest files go first (longest first), so that none of them starts
+# while the other worker is nearly done. The rest keep their order. `make test` (--durations=10)
+# prints the slowest tests at its end.
+SLOWEST_FIRST = ("test_study.py", "test_faults_ray.py", "test_trackers.py", "test_training.py", "test_faults.py",
+                 "test_bad_inputs.py", "test_warp_engine.py", "test_machines.py", "test_portable.py")
+
+
+def pytest_collection_modifyitems(session, config, items):
+    rank = {name: index for index, name in enumerate(SLOWEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: within a file, its order
+
+
 @pytest.fixture(scope="session")
 def revolve2_reference() -> dict:
     """Numbers Revolve2 1.2.4's own pipeline gives for the 22 bodies (tests/data/REVOLVE2_FACTS.md)."""

@@ -351,24 +351,3 @@ def test_usage_errors_are_one_line_and_exit_2(run_cli):
 
 def test_a_standard_name_still_resolves_to_the_standard_body():
     assert resolve_body("spider").num_hinges == 8
-
-
-def test_demo_with_threads_0_goes_past_training(work, run_cli, tmp_path, monkeypatch):
-    """demo --threads 0 used to train fully and then fail in evaluate; training is stood in for by
-    copying the smoke run, the evaluation, figures and video run for real on every core."""
-    import shutil
-
-    import click
-
-    from decloco.cli import demo
-
-    @click.command()
-    @click.pass_context
-    def copy_run(ctx, preset, out, threads):
-        assert threads == 0
-        shutil.copytree(work / "R", out)
-
-    monkeypatch.setattr(demo, "train_command", copy_run)
-    code, out, err = run_cli("demo", "--preset", "smoke", "--threads", "0", "--out", str(tmp_path / "demo"))
-    assert code == 0, err
-    assert (tmp_path / "demo" / "evaluation.json").is_file() and (tmp_path / "demo" / "gecko.mp4").is_file()

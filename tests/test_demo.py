@@ -11,8 +11,9 @@ import pytest
 
 
 def test_demo_with_the_smoke_preset_leaves_every_artefact(run_cli, tmp_path):
+    """On every core (--threads 0): demo --threads 0 once trained fully and then failed in evaluate."""
     out = tmp_path / "demo"
-    code, stdout, stderr = run_cli("demo", "--preset", "smoke", "--out", str(out), "--threads", "2")
+    code, stdout, stderr = run_cli("demo", "--preset", "smoke", "--out", str(out), "--threads", "0")
     assert code == 0, stderr
     for name in ("best.json", "generations.csv", "config.toml", "evaluation.json", "gecko.mp4"):
         assert (out / name).is_file(), name

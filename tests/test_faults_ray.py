@@ -58,7 +58,9 @@ def _new_actor(before: set[int], process: subprocess.Popen, timeout: float = 120
 def test_a_ray_actor_killed_mid_run_stops_it_in_one_line_and_it_resumes_exactly(tmp_path, slow, joined):
     """kill -9 of one evaluation actor during generation 2 (of a run that starts its own local
     cluster, and of one that joins a head started beforehand): one line naming the dead actor,
-    the checkpoint of the last finished generation whole, and a resume equal to an undisturbed run."""
+    the checkpoint of the last finished generation whole, and a resume equal to an undisturbed
+    local run (on two actors again for the run with its own cluster: the run two actors give is
+    the local run's, generation by generation)."""
     config, undisturbed = slow
     env = dict(os.environ)
     extra = []
@@ -87,13 +89,18 @@ def test_a_ray_actor_killed_mid_run_stops_it_in_one_line_and_it_resumes_exactly(
         assert process.returncode == 1, stderr[-3000:]
         assert len(lines) == 1 and "Ray actor" in lines[0] and "--resume" in lines[0], stderr[-3000:]
         assert read_checkpoint(run / "checkpoint.pkl").generation == 1
-        # Resumed without Ray: what resumes exactly is the run, however its episodes are spread
-        # (test_training's two actors give the local run's bytes); one Ray start less per test.
-        resumed = subprocess.run([*DECLOCO, "train", "--resume", str(run), "--actors", "0"], capture_output=True,
+        # Resumed on two actors of a local cluster of its own (the joined run without Ray: one Ray
+        # start less): every generation of the first run is then computed by actors, and equal
+        # to the undisturbed local run is what two actors must give.
+        again = ["--actors", "0"] if joined else ["--actors", "2"]
+        resumed = subprocess.run([*DECLOCO, "train", "--resume", str(run), *again], capture_output=True,
                                  text=True, env=env)
         assert resumed.returncode == 0, resumed.stderr[-3000:]
+        assert ("2 actors on the local Ray cluster" in resumed.stdout) != joined, resumed.stdout
         assert rows(run) == rows(undisturbed)
-        assert comparable(run, "best.json") == comparable(undisturbed, "best.json")
+        assert read_checkpoint(run / "checkpoint.pkl").generation == 3 and (run / "best_gen2.json").exists()
+        for name in ("best.json", "best_gen2.json"):
+            assert comparable(run, name) == comparable(undisturbed, name)
     finally:
         if head is not None:
             subprocess.run([str(Path(sys.executable).with_name("ray")), "stop", "--force"], capture_output=True)

@@ -162,16 +162,17 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
     assert code == 0 and f"read from {study_dir / 'cache'} (" in stdout and "0 stale), 0 simulated" in stdout
     assert out.read_text() == text
     assert {p.name: p.read_bytes() for p in (tmp_path / "docs" / "results").iterdir()} == first
-    code, stdout, _ = run_cli("report", str(study_dir / "study.toml"), "--out", str(out), "--models", str(models),
-                              "--no-cache", "--threads", "2")
-    assert code == 0 and "episodes:" not in stdout and out.read_text() == text
+    # (the first report simulated every episode and the second read them all: the cache gives what
+    # simulating gives; test_faults runs --no-cache)
 
 
 def test_a_large_pool_is_re_run_on_the_bodies_its_run_measured_and_counted_per_drawn_body(run_cli, study_dir, tmp_path):
     from decloco.evolution.schedule import MEASURED_BODIES, measured_bodies
+    from decloco.reporting.episode_cache import EpisodeCache
     from decloco.reporting.study import load_study
 
-    study = load_study(study_dir / "study.toml", threads=2)
+    # the report's own cache: what an earlier test of this file simulated is read, not simulated again
+    study = load_study(study_dir / "study.toml", threads=2, cache=EpisodeCache(study_dir / "cache"))
     (pool,) = study.group("pool").runs
     assert len(pool.run.pool) == 20 and pool.training == tuple(measured_bodies(pool.run.pool, 0))
     assert len(pool.training) == MEASURED_BODIES and set(pool.training) <= set(pool.report.bodies)
@@ -196,7 +197,14 @@ def test_the_generalist_is_the_group_that_transfers_best_and_ships_with_its_pool
     assert all(len(result.transfer.bodies) == 3 and result.transfer.repeats == 4
                for group in study.transfer_groups for result in group.runs)
     medians = {group.name: held_out_median(group) for group in study.transfer_groups if group.role != "physics"}
-    assert len(set(medians.values())) == 4 and study.generalist.name == max(medians, key=medians.get)
+    assert len(set(medians.values())) == 4
+    # Only groups of at least two seeds compete: here decloco alone, whatever the one-seed groups did.
+    assert study.generalist.name == "decloco"
+    single = [group for group in study.groups if group.name == "scn0"][0]
+    twice = Group("scn0", "shipped", "", "", runs=[single.runs[0], single.runs[0]])
+    raised = dataclasses.replace(study, groups=[twice if group is single else group for group in study.groups])
+    expected = max(("decloco", "scn0"), key=medians.get)  # scn0's seed counted twice keeps its median
+    assert raised.generalist.name == expected
     # A physics group is never the generalist: a copy of the best group's runs placed first would
     # win the tie if it were a candidate.
     best = study.generalist

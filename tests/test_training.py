@@ -344,33 +344,7 @@ def test_resume_refuses_to_change_the_runs_settings(uninterrupted, run_cli):
 # --- Ray ----------------------------------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def ray_starts():
-    """Skip unless Ray itself (not decloco) can start a local cluster here: a failure of decloco's
-    own Ray code must fail the test, not skip it."""
-    temp_dir = tempfile.mkdtemp(prefix="dlray-", dir="/tmp")  # short: Ray's socket paths live under it
-    probe = ("import ray\n"
-             f"ray.init(address='local', include_dashboard=False, num_cpus=1, _temp_dir={temp_dir!r})\n"
-             "ray.shutdown()\n")
-    try:
-        result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
-    except subprocess.TimeoutExpired:
-        pytest.skip("Ray cannot start on this machine: ray.init() did not return in 120 s")
-    finally:
-        shutil.rmtree(temp_dir, ignore_errors=True)
-    if result.returncode != 0:
-        pytest.skip(f"Ray cannot start on this machine: {(result.stderr.strip().splitlines() or ['?'])[-1]}")
-
-
-def test_two_actors_give_the_same_complete_run(tmp_path, smoke3_file, uninterrupted, run_cli, ray_starts):
-    out = tmp_path / "actors"
-    code, stdout, stderr = run_cli("train", "--preset", "smoke", "--config", str(smoke3_file), "--actors", "2",
-                                   "--out", str(out))
-    assert code == 0, stderr
-    assert "2 actors on the local Ray cluster" in stdout
-    assert without_wall_time(csv_rows(out)) == without_wall_time(csv_rows(uninterrupted))
-    assert read_checkpoint(out / "checkpoint.pkl").generation == 3
-    assert (out / "best.json").exists() and (out / "best_gen2.json").exists()
+# Two actors give the local run's bytes: test_faults_ray resumes a run on two actors of its own cluster.
 
 
 def _free_port() -> int:
