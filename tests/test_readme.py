@@ -69,7 +69,7 @@ def test_the_readmes_numbers_are_the_reports():
         assert cited, other
         for ours, theirs in zip(cited.groups(), (value, low, high)):
             assert float(_signed(ours)) == pytest.approx(float(theirs), abs=0.0051), (other, ours, theirs)
-    generalist = re.search(r"The generalist, `models/generalist.json`: the group that transfers best, (\S+), and its "
+    generalist = re.search(r"The generalist, `models/generalist.json`: the group (?:of at least \d seeds )?that transfers best, (\S+), and its "
                            r"seed with the highest training fitness, `\S+-s(\d)`", results)
     line = re.search(r"- babyb ([+-][\d.]+) m, gecko ([+-][\d.]+) m; (\d+)% of the held-out bodies reach 0.15 m; "
                      r"held-out median ([+-][\d.]+) m", results)

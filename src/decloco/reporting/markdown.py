@@ -13,6 +13,7 @@ import numpy as np
 
 from decloco.bodies import TEST_BODIES, role
 from decloco.reporting.evaluation import TRANSFER_THRESHOLDS_M
+from decloco.reporting.results import GENERALIST_MIN_SEEDS
 from decloco.reporting.statistics import RATIO_MIN_TRAINING_M
 from decloco.controllers import CONTROLLERS
 from decloco.reporting.claims import (
@@ -323,7 +324,8 @@ def _budget_section(study: Study, figure_paths: dict[str, list[Path]]) -> list[s
 
 def _generalist_lines(check) -> list[str]:
     test = ", ".join(f"{body} {value:+.2f} m" for body, value in check.test.items())
-    lines = [f"The generalist, `models/{GENERALIST}.json`: the group that transfers best, {check.group}, and its "
+    lines = [f"The generalist, `models/{GENERALIST}.json`: the group of at least {GENERALIST_MIN_SEEDS} seeds that "
+             f"transfers best, {check.group}, and its "
              f"seed with the highest training fitness, `{check.run}`. Its goal: at least {GOAL_DISTANCE_M} m on "
              f"babyb and on gecko, at least {GENERALIST_SHARE_M:g} m on {GENERALIST_SHARE:.0%} of the held-out "
              f"bodies, and a held-out median at least {GENERALIST_RATIO:.0%} of its training median.", "",

@@ -147,10 +147,15 @@ class Study:
     @property
     def generalist(self) -> Group | None:
         """The group that transfers best: the highest mean over its seeds of the held-out median dx
-        among the shipped and generalist groups (the first in manifest order on a tie); None without
-        a transfer section."""
-        groups = [group for group in self.transfer_groups if group.role in ("shipped", "generalist")]
+        among the shipped and generalist groups of at least GENERALIST_MIN_SEEDS seeds (the first in
+        manifest order on a tie); None without a transfer section or such a group. One seed among
+        many is a draw: the best of many one-seed groups wins by its luck (the winner's curse)."""
+        groups = [group for group in self.transfer_groups if group.role in ("shipped", "generalist")
+                  and len(group.runs) >= GENERALIST_MIN_SEEDS]
         return max(groups, key=held_out_median) if groups else None
+
+
+GENERALIST_MIN_SEEDS = 2  # models/generalist.json comes from a group of at least this many seeds
 
 
 def held_out_median(group: Group) -> float:

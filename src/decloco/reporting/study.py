@@ -32,7 +32,7 @@ from decloco.reporting.claims import GENERALIST, SIX, held_out_scores
 from decloco.reporting.episode_cache import EpisodeCache
 from decloco.reporting.evaluation import Report, evaluate_solutions, select_bodies
 from decloco.reporting.manifest import TRANSFER_ROLES, read_manifest
-from decloco.reporting.results import Group, RunResult, Study, held_out_median
+from decloco.reporting.results import GENERALIST_MIN_SEEDS, Group, RunResult, Study, held_out_median
 from decloco.reporting.runs import Run
 
 
@@ -110,7 +110,8 @@ def ship_models(study: Study, models: Path) -> list[Path]:
         }
         if name == GENERALIST:
             provenance["chosen_by"] = (f"the highest mean over seeds of the median dx over {study.transfer_set} "
-                                       "(held-out bodies) among the study's shipped and generalist groups")
+                                       f"(held-out bodies) among the study's shipped and generalist groups of at least "
+                                       f"{GENERALIST_MIN_SEEDS} seeds")
         if selected.transfer is not None:
             provenance["transfer"] = {"body_set": study.transfer_set, "repeats": study.transfer_repeats,
                                       **selected.transfer.transfer()["other"]}
