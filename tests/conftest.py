@@ -23,8 +23,9 @@ needs_training = pytest.mark.skipif(
 # file when it is free: the slowest files go first (longest first), so that none of them starts
 # while the other worker is nearly done. The rest keep their order. `make test` (--durations=10)
 # prints the slowest tests at its end.
-SLOWEST_FIRST = ("test_study.py", "test_faults_ray.py", "test_trackers.py", "test_training.py", "test_faults.py",
-                 "test_bad_inputs.py", "test_warp_engine.py", "test_machines.py", "test_portable.py")
+SLOWEST_FIRST = ("test_faults_ray.py", "test_study.py", "test_trackers.py", "test_faults.py", "test_warp_engine.py",
+                 "test_machines.py", "test_portable.py", "test_api.py", "test_demo.py", "test_perturbation.py",
+                 "test_training.py")  # test_warp_engine compiles Warp's kernels on a fresh machine (about 50 s)
 
 
 def pytest_collection_modifyitems(session, config, items):

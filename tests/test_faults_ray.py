@@ -4,10 +4,15 @@ suite's two workers (make test) run it beside the other faults, not after them."
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
+import shutil
+import signal
+import socket
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -54,30 +59,60 @@ def _new_actor(before: set[int], process: subprocess.Popen, timeout: float = 120
     return None
 
 
+def _free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@contextlib.contextmanager
+def _ray_head(tmp_path: Path):
+    """A Ray head on loopback, in a process group of its own (stopped by killing that group, never
+    by `ray stop`, which would stop every Ray cluster on the machine, the other worker's too):
+    yields its address, or skips where Ray itself cannot start here."""
+    port = _free_port()
+    temp_dir = tempfile.mkdtemp(prefix="dlray-", dir="/tmp")  # short: Ray's socket paths live under it
+    log = open(tmp_path / "ray-head.log", "w")
+    head = subprocess.Popen(
+        [str(Path(sys.executable).with_name("ray")), "start", "--head", f"--port={port}",
+         "--node-ip-address=127.0.0.1", "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats",
+         "--block", f"--temp-dir={temp_dir}"], stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 90
+        while True:
+            if head.poll() is not None:
+                pytest.skip(f"Ray cannot start on this machine: 'ray start --head' exited ({head.returncode})")
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                if time.monotonic() > deadline:
+                    pytest.skip("Ray cannot start on this machine: its head never listened")
+                time.sleep(0.2)
+        yield f"127.0.0.1:{port}"
+    finally:
+        os.killpg(head.pid, signal.SIGKILL)  # the head's whole process group, and only it
+        head.wait()
+        log.close()
+        shutil.rmtree(temp_dir, ignore_errors=True)
+
+
 @pytest.mark.parametrize("joined", [False, True], ids=["own-cluster", "joined-cluster"])
 def test_a_ray_actor_killed_mid_run_stops_it_in_one_line_and_it_resumes_exactly(tmp_path, slow, joined):
     """kill -9 of one evaluation actor during generation 2 (of a run that starts its own local
-    cluster, and of one that joins a head started beforehand): one line naming the dead actor,
-    the checkpoint of the last finished generation whole, and a resume equal to an undisturbed
-    local run (on two actors again for the run with its own cluster: the run two actors give is
-    the local run's, generation by generation)."""
+    cluster, and of one that joins a head started beforehand on loopback): one line naming the
+    dead actor, the checkpoint of the last finished generation whole, and a resume on two actors
+    (of a new cluster of its own, or of the same head) equal to an undisturbed local run: the run
+    two actors give is the local run's, generation by generation."""
     config, undisturbed = slow
-    env = dict(os.environ)
-    extra = []
-    head = None
-    if joined:
-        port = 6390 + os.getpid() % 50
-        head = subprocess.run([str(Path(sys.executable).with_name("ray")), "start", "--head", f"--port={port}",
-                               "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats"],
-                              capture_output=True, text=True, env=env)
-        assert head.returncode == 0, head.stderr
-        extra = ["--ray-address", f"127.0.0.1:{port}"]
-    try:
+    with contextlib.ExitStack() as stack:
+        address = stack.enter_context(_ray_head(tmp_path)) if joined else None
+        extra = ["--ray-address", address] if joined else []
         run = tmp_path / "run"
         before = set(_actor_pids())
         process = subprocess.Popen([*DECLOCO, "train", "--preset", "smoke", "--config", str(config), "--actors", "2",
                                     *extra, "--out", str(run)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                   text=True, env=env)
+                                   text=True)
         wait_for_checkpoint(run, 1, process)
         time.sleep(1.0)  # well inside generation 2
         actor = _new_actor(before, process)
@@ -89,18 +124,12 @@ def test_a_ray_actor_killed_mid_run_stops_it_in_one_line_and_it_resumes_exactly(
         assert process.returncode == 1, stderr[-3000:]
         assert len(lines) == 1 and "Ray actor" in lines[0] and "--resume" in lines[0], stderr[-3000:]
         assert read_checkpoint(run / "checkpoint.pkl").generation == 1
-        # Resumed on two actors of a local cluster of its own (the joined run without Ray: one Ray
-        # start less): every generation of the first run is then computed by actors, and equal
-        # to the undisturbed local run is what two actors must give.
-        again = ["--actors", "0"] if joined else ["--actors", "2"]
-        resumed = subprocess.run([*DECLOCO, "train", "--resume", str(run), *again], capture_output=True,
-                                 text=True, env=env)
+        resumed = subprocess.run([*DECLOCO, "train", "--resume", str(run), "--actors", "2", *extra],
+                                 capture_output=True, text=True)
         assert resumed.returncode == 0, resumed.stderr[-3000:]
-        assert ("2 actors on the local Ray cluster" in resumed.stdout) != joined, resumed.stdout
-        assert rows(run) == rows(undisturbed)
-        assert read_checkpoint(run / "checkpoint.pkl").generation == 3 and (run / "best_gen2.json").exists()
-        for name in ("best.json", "best_gen2.json"):
-            assert comparable(run, name) == comparable(undisturbed, name)
-    finally:
-        if head is not None:
-            subprocess.run([str(Path(sys.executable).with_name("ray")), "stop", "--force"], capture_output=True)
+        where = f"Ray cluster at {address}" if joined else "2 actors on the local Ray cluster"
+        assert where in resumed.stdout, resumed.stdout
+    assert rows(run) == rows(undisturbed)
+    assert read_checkpoint(run / "checkpoint.pkl").generation == 3 and (run / "best_gen2.json").exists()
+    for name in ("best.json", "best_gen2.json"):
+        assert comparable(run, name) == comparable(undisturbed, name)

@@ -163,7 +163,21 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
     assert out.read_text() == text
     assert {p.name: p.read_bytes() for p in (tmp_path / "docs" / "results").iterdir()} == first
     # (the first report simulated every episode and the second read them all: the cache gives what
-    # simulating gives; test_faults runs --no-cache)
+    # simulating gives; --no-cache: the next test)
+
+
+def test_no_cache_simulates_every_episode_again_to_the_same_bytes_and_leaves_the_cache_alone(run_cli, study_dir,
+                                                                                             tmp_path):
+    manifest = tmp_path / "one.toml"
+    manifest.write_text(f'title = "One run"\nmachine = "m"\ngoal = "decloco"\nrepeats = 2\n[[group]]\n'
+                        f'name = "decloco"\nrole = "shipped"\nruns = ["{study_dir / "decloco-s0"}"]\n')
+    out, models = tmp_path / "docs" / "results.md", tmp_path / "models"
+    code, stdout, stderr = run_cli("report", str(manifest), "--out", str(out), "--models", str(models))
+    assert code == 0 and "0 simulated" not in stdout, stderr
+    text, stored = out.read_text(), {path: path.stat().st_mtime_ns for path in (tmp_path / "cache").iterdir()}
+    code, stdout, stderr = run_cli("report", str(manifest), "--out", str(out), "--models", str(models), "--no-cache")
+    assert code == 0 and "episodes:" not in stdout and out.read_text() == text, stderr
+    assert {path: path.stat().st_mtime_ns for path in (tmp_path / "cache").iterdir()} == stored
 
 
 def test_a_large_pool_is_re_run_on_the_bodies_its_run_measured_and_counted_per_drawn_body(run_cli, study_dir, tmp_path):

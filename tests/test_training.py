@@ -8,15 +8,11 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import pickle
 import shutil
 import signal
-import socket
 import subprocess
 import sys
-import tempfile
-import time
 import tomllib
 from pathlib import Path
 
@@ -344,45 +340,5 @@ def test_resume_refuses_to_change_the_runs_settings(uninterrupted, run_cli):
 # --- Ray ----------------------------------------------------------------------------------------
 
 
-# Two actors give the local run's bytes: test_faults_ray resumes a run on two actors of its own cluster.
-
-
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
-
-
-def test_joins_a_ray_head_on_loopback(tmp_path, smoke3_file, uninterrupted, run_cli):
-    ray_cli = Path(sys.executable).with_name("ray")
-    port = _free_port()
-    temp_dir = tempfile.mkdtemp(prefix="dlray-", dir="/tmp")  # short: Ray's socket paths live under it
-    log = open(tmp_path / "ray-head.log", "w")
-    head = subprocess.Popen(
-        [str(ray_cli), "start", "--head", f"--port={port}", "--node-ip-address=127.0.0.1", "--num-cpus=2",
-         "--include-dashboard=false", "--block", f"--temp-dir={temp_dir}"],
-        stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-    )
-    try:
-        deadline = time.monotonic() + 90
-        while True:
-            if head.poll() is not None:
-                pytest.skip(f"Ray cannot start on this machine: 'ray start --head' exited ({head.returncode})")
-            try:
-                socket.create_connection(("127.0.0.1", port), timeout=1).close()
-                break
-            except OSError:
-                if time.monotonic() > deadline:
-                    pytest.skip("Ray cannot start on this machine: its head never listened")
-                time.sleep(0.2)
-        out = tmp_path / "joined"
-        code, stdout, stderr = run_cli("train", "--preset", "smoke", "--config", str(smoke3_file),
-                                       "--actors", "2", "--ray-address", f"127.0.0.1:{port}", "--out", str(out))
-        assert code == 0, stderr
-        assert f"Ray cluster at 127.0.0.1:{port}" in stdout
-        assert without_wall_time(csv_rows(out)) == without_wall_time(csv_rows(uninterrupted))
-    finally:
-        os.killpg(head.pid, signal.SIGKILL)  # the head's whole process group, and only it
-        head.wait()
-        log.close()
-        shutil.rmtree(temp_dir, ignore_errors=True)
+# Ray: test_faults_ray trains on two actors of a cluster of its own and of a head on loopback, kills
+# an actor, and resumes on two actors to the local run's bytes.
