@@ -289,3 +289,46 @@ def test_a_run_trains_on_a_generated_set_and_evaluates_it_as_its_training_bodies
     assert code == 0, err
     groups = json_module.loads(stdout)["groups"]
     assert groups["train"] == [b.name for b in generate_bodies(2, 5)] and groups["test"] == ["gecko"]
+
+
+def test_a_mirrored_body_is_a_valid_body_whose_rest_layout_is_the_original_reflected():
+    """Every standard body and 20 generated ones: the mirror builds, each hinge sits where its
+    twin sits with y negated and turns about the reflected axis (up to its sign); the mirror's
+    mirror is the body itself."""
+    from decloco.bodies import body_from_tree, body_set, hinge_layout, mirrored
+    from decloco.bodies.tree import mirrored_path
+
+    # Turned bricks with side children (no standard or generated body has one): a turn kept as it
+    # was would hang the left hinge below the brick in the mirror instead of above it.
+    turned = body_from_tree("turned", {"type": "core", "children": {
+        "front": {"type": "brick", "rotation_deg": 90, "children": {
+            "left": {"type": "hinge", "children": {"attachment": {"type": "brick"}}},
+            "front": {"type": "hinge", "rotation_deg": 90}}},
+        "right": {"type": "hinge", "rotation_deg": 270, "children": {"attachment": {"type": "brick", "rotation_deg": 90,
+                                                                                  "children": {"right": {"type": "hinge"}}}}}}})
+    for body in [turned, *body_set("standard,generated:20:5")]:
+        twin = mirrored(body)
+        assert twin.name == f"{body.name}-mirror" and twin.num_hinges == body.num_hinges
+        ours, theirs = hinge_layout(build_model(body)), hinge_layout(build_model(twin))
+        back = mirrored(twin)  # the same tree again, its turns written modulo 360 degrees
+        assert back.hinge_paths == body.hinge_paths and twin.mass == body.mass
+        np.testing.assert_allclose(hinge_layout(build_model(back)).position, ours.position, atol=1e-12)
+        index = {path: i for i, path in enumerate(twin.hinge_paths)}
+        order = [index[mirrored_path(path)] for path in body.hinge_paths]
+        reflect = np.array([1.0, -1.0, 1.0])
+        np.testing.assert_allclose(theirs.position[order] * reflect, ours.position, atol=1e-12, err_msg=body.name)
+        axis = theirs.axis[order] * reflect
+        assert np.allclose(np.abs(np.sum(axis * ours.axis, axis=1)), 1.0, atol=1e-12), body.name
+
+
+def test_mirrored_sets_put_each_mirror_beside_its_body_and_a_mirror_can_be_named():
+    from decloco.bodies import BodyError, body_set
+
+    assert [body.name for body in body_set("mirrored:train")] == [
+        "babya", "babya-mirror", "insect", "insect-mirror", "spider", "spider-mirror", "ant", "ant-mirror"]
+    assert [body.name for body in body_set("gecko-mirror,mirrored:gen-9-0003")] == [
+        "gecko-mirror", "gen-9-0003", "gen-9-0003-mirror"]
+    assert len(body_set("mirrored:generated:5:1")) == 10
+    for bad, message in (("mirrored:", "mirrored:TOKEN"), ("mirrored:nobody", "nobody"), ("nobody-mirror", "nobody")):
+        with pytest.raises(BodyError, match=message):
+            body_set(bad)

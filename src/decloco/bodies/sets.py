@@ -9,6 +9,9 @@ A set is comma-separated tokens, expanded in order:
 - ``gen-S-IIII``: one of them by its name, body IIII of seed S (``gen-9-0003``);
 - a folder: every ``.json``/``.toml`` body file in it, by file name;
 - a standard body's name or a body file;
+- ``mirrored:TOKEN``: the bodies TOKEN names (any token above), each followed by its left-right
+  mirror NAME-mirror (``decloco.bodies.mirrored``; a body that is its own mirror comes once);
+  ``NAME-mirror``: one body's mirror;
 - ``-NAME``: leave out the body called NAME (of what came before it).
 
 A body named twice is kept once, at its first mention; two different bodies with one name
@@ -24,11 +27,12 @@ from pathlib import Path
 from decloco.bodies.files import resolve_body
 from decloco.bodies.generator import MAX_COUNT, generate_bodies, generated_body
 from decloco.bodies.standard import TEST_BODIES, TRAIN_BODIES, standard_body, standard_names
-from decloco.bodies.tree import Body, BodyError
+from decloco.bodies.tree import MIRROR_SUFFIX, Body, BodyError, mirrored
 
 GENERATED = re.compile(r"generated:(\d+):(\d+)")
 GENERATED_BODY = re.compile(r"gen-(\d+)-(\d{4})")  # generator.body_name: gen-SEED-INDEX
 KEYWORDS = ("standard", "train", "test", "others", "all")
+MIRRORED = "mirrored:"
 
 
 def others() -> tuple[str, ...]:
@@ -76,6 +80,14 @@ def _training(training: Sequence[str]) -> list[Body]:
 
 
 def _expand(token: str, training: Sequence[str]) -> list[Body]:
+    if token.startswith(MIRRORED):
+        inner = token[len(MIRRORED):].strip()
+        if not inner:
+            raise BodyError(f"{token!r}: mirrored:TOKEN mirrors the bodies TOKEN names, e.g. mirrored:train")
+        return [twin for body in _expand(inner, training) for twin in (body, mirrored(body)) if twin is body
+                or twin.root != body.root]
+    if token.endswith(MIRROR_SUFFIX) and not Path(token).exists() and len(token) > len(MIRROR_SUFFIX):
+        return [mirrored(body) for body in _expand(token[: -len(MIRROR_SUFFIX)], training)]
     if token == "standard":
         return [standard_body(name) for name in standard_names()]
     if token == "train":

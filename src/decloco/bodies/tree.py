@@ -193,6 +193,31 @@ def _finite(number: int | float) -> bool:
         return False
 
 
+MIRROR_SUFFIX = "-mirror"  # a body's left-right mirror is called NAME-mirror
+_MIRRORED_FACES = {"left": "right", "right": "left"}
+
+
+def mirrored(body: Body) -> Body:
+    """``body`` reflected in its x-z plane (left and right swapped, y -> -y), called NAME-mirror:
+    every left child hangs on the right face and the other way round, and every module's turn
+    about its face's axis is reversed (a reflection turns a rotation by theta about x into one by
+    -theta). Its rest layout is the original's with y negated, each hinge where its twin was."""
+
+    def reflect(module: Module) -> Module:
+        children = {_MIRRORED_FACES.get(face, face): reflect(child) for face, child in module.children.items()}
+        ordered = {face: children[face] for face in FACES[module.type] if face in children}  # canonical order
+        return Module(module.type, float(-module.rotation_deg % 360.0), ordered)
+
+    twin = Body(body.name + MIRROR_SUFFIX, reflect(body.root))
+    _check_no_overlap(twin, twin.name)  # a reflection never makes two modules meet; checked all the same
+    return twin
+
+
+def mirrored_path(path: Path) -> Path:
+    """Where the module at ``path`` hangs in the mirror (left and right swapped)."""
+    return tuple(_MIRRORED_FACES.get(face, face) for face in path)
+
+
 def _check_no_overlap(body: Body, where: str) -> None:
     """Refuse two modules in one place: each module fills one cell of Revolve2's grid."""
     seen: dict[tuple[int, ...], Path] = {}
