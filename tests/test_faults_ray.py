@@ -101,9 +101,9 @@ def _ray_head(tmp_path: Path):
 def test_a_ray_actor_killed_mid_run_stops_it_in_one_line_and_it_resumes_exactly(tmp_path, slow, joined):
     """kill -9 of one evaluation actor during generation 2 (of a run that starts its own local
     cluster, and of one that joins a head started beforehand on loopback): one line naming the
-    dead actor, the checkpoint of the last finished generation whole, and a resume on two actors
-    (of a new cluster of its own, or of the same head) equal to an undisturbed local run: the run
-    two actors give is the local run's, generation by generation."""
+    dead actor, the checkpoint of the last finished generation whole, and a resume equal to an
+    undisturbed local run: on the joined head, on two actors again (so the run two actors give is
+    the local run's, generation by generation), and without Ray for the run with its own cluster."""
     config, undisturbed = slow
     with contextlib.ExitStack() as stack:
         address = stack.enter_context(_ray_head(tmp_path)) if joined else None
@@ -119,16 +119,19 @@ def test_a_ray_actor_killed_mid_run_stops_it_in_one_line_and_it_resumes_exactly(
         assert actor is not None, "no evaluation actor of this run found"
         assert read_checkpoint(run / "checkpoint.pkl").generation == 1, "generation 2 finished before the kill"
         os.kill(actor, 9)
-        _, stderr = process.communicate(timeout=300)
+        stdout, stderr = process.communicate(timeout=300)
+        where = f"Ray cluster at {address}" if joined else "2 actors on the local Ray cluster"
+        assert where in stdout, stdout
         lines = [line for line in stderr.strip().splitlines() if not RAY_NATIVE_INFO.match(line)]
         assert process.returncode == 1, stderr[-3000:]
         assert len(lines) == 1 and "Ray actor" in lines[0] and "--resume" in lines[0], stderr[-3000:]
         assert read_checkpoint(run / "checkpoint.pkl").generation == 1
-        resumed = subprocess.run([*DECLOCO, "train", "--resume", str(run), "--actors", "2", *extra],
-                                 capture_output=True, text=True)
+        # On the joined head, resumed on two actors again: then every generation comes from actors.
+        # The run with its own cluster resumes without Ray (one Ray start less).
+        again = ["--actors", "2", *extra] if joined else ["--actors", "0"]
+        resumed = subprocess.run([*DECLOCO, "train", "--resume", str(run), *again], capture_output=True, text=True)
         assert resumed.returncode == 0, resumed.stderr[-3000:]
-        where = f"Ray cluster at {address}" if joined else "2 actors on the local Ray cluster"
-        assert where in resumed.stdout, resumed.stdout
+        assert (where in resumed.stdout) == joined, resumed.stdout
     assert rows(run) == rows(undisturbed)
     assert read_checkpoint(run / "checkpoint.pkl").generation == 3 and (run / "best_gen2.json").exists()
     for name in ("best.json", "best_gen2.json"):

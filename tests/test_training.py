@@ -341,4 +341,4 @@ def test_resume_refuses_to_change_the_runs_settings(uninterrupted, run_cli):
 
 
 # Ray: test_faults_ray trains on two actors of a cluster of its own and of a head on loopback, kills
-# an actor, and resumes on two actors to the local run's bytes.
+# an actor, and resumes (on the head, on two actors again) to the local run's bytes.
