@@ -137,6 +137,8 @@ def test_presets_judge_on_rk4_and_an_old_run_without_a_judge_keeps_its_own_physi
     ({"backend": "opengl"}, "[judge] backend: unknown backend 'opengl'"),
     ({"timestep": -0.001}, "[judge] timestep must not be negative"),
     ({"timestep": 0.5}, "[judge] timestep must be at most 0.01"),
+    ({"timestep": 0.0025}, "[judge] timestep 0.0025 s does not divide the control period of 17 ms"),
+    ({"timestep": 0.0004}, "[judge] timestep 0.0004 s does not divide the control period of 17 ms"),
 ])
 def test_bad_judge_settings_are_refused(tmp_path, section, message):
     path = tmp_path / "c.toml"
@@ -144,3 +146,19 @@ def test_bad_judge_settings_are_refused(tmp_path, section, message):
     with pytest.raises(UserError) as error:
         load_config(preset="smoke", config_file=path)
     assert message in str(error.value)
+
+
+@pytest.mark.parametrize("timestep, period, judge, steps", [(0.00425, 4, 0.001, 17), (0.002125, 8, 0.001, 17),
+                                                            (0.001, 17, 0.0005, 34), (0.002, 17, 0.001, 34)])
+def test_the_judge_keeps_the_control_period_in_seconds(tmp_path, timestep, period, judge, steps):
+    """Search at a coarser step, judged at a finer one: the controller is called as often in
+    simulated time (control_period x timestep the same), so each episode has as many control
+    steps, and the judge's episode is as long."""
+    path = tmp_path / "c.toml"
+    path.write_text(f'[simulation]\nintegrator = "implicitfast"\ntimestep = {timestep}\ncontrol_period = {period}\n'
+                    f'seconds = 1.0\n[judge]\nintegrator = "rk4"\ntimestep = {judge}\n')
+    config = load_config(preset="smoke", config_file=path)
+    judged = config.judge_simulation
+    assert (judged.control_period, judged.timestep, judged.integrator) == (steps, judge, "rk4")
+    assert judged.control_period * judged.timestep == pytest.approx(period * timestep, rel=1e-12)
+    assert judged.num_controls == config.simulation.num_controls and judged.seconds == 1.0

@@ -110,6 +110,19 @@ class JudgeConfig:
     backend: str = ""
 
 
+def judge_control_period(simulation: SimulationConfig, timestep: float) -> int:
+    """The control period in steps of ``timestep`` that lasts as long as ``simulation``'s (its
+    control_period steps of its timestep); UserError where ``timestep`` does not divide it: the
+    judge would otherwise show the controller another period than the one it trained with."""
+    period = simulation.control_period * simulation.timestep
+    steps = period / timestep
+    if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or round(steps) < 1:
+        raise UserError(f"[judge] timestep {timestep:g} s does not divide the control period of "
+                        f"{period * 1000:g} ms ([simulation] control_period {simulation.control_period} x timestep "
+                        f"{simulation.timestep:g} s): the judge keeps the period the controller trained with")
+    return int(round(steps))
+
+
 @dataclass(frozen=True)
 class AdaptConfig:
     """A search that starts from a trained controller (``decloco adapt``): ``start`` its
@@ -140,10 +153,14 @@ class Config:
 
     @property
     def judge_simulation(self) -> SimulationConfig:
-        """The training's simulation with the judge's physics: what measures and selects models."""
+        """The training's simulation with the judge's physics: what measures and selects models.
+        The control period stays the training's in seconds (what the controller sees does not
+        change): with another timestep it is that many more or fewer of the judge's steps."""
         judge, simulation = self.judge, self.simulation
-        return replace(simulation, integrator=judge.integrator or simulation.integrator,
-                       timestep=judge.timestep or simulation.timestep, backend=judge.backend or simulation.backend)
+        timestep = judge.timestep or simulation.timestep
+        return replace(simulation, integrator=judge.integrator or simulation.integrator, timestep=timestep,
+                       control_period=judge_control_period(simulation, timestep),
+                       backend=judge.backend or simulation.backend)
 
     def as_dict(self) -> dict[str, dict[str, Any]]:
         result = {name: asdict(getattr(self, name)) for name in SECTIONS}
@@ -347,8 +364,8 @@ def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool
     if judge.timestep > MAX_TIMESTEP:
         raise UserError(f"[judge] timestep must be at most {MAX_TIMESTEP} s, got {judge.timestep!r}")
     if judge.timestep:
-        check_episode(config.simulation.seconds, config.simulation.control_period, "[judge] timestep",
-                      timestep=judge.timestep)
+        check_episode(config.simulation.seconds, judge_control_period(config.simulation, judge.timestep),
+                      "[judge] timestep", timestep=judge.timestep)
     adapt = config.adapt
     if adapt.space not in SPACES:
         raise UserError(f"[adapt] space: unknown search space {adapt.space!r} (known: {', '.join(SPACES)})")
