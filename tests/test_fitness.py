@@ -36,6 +36,36 @@ def test_signed_forward_distance_and_weights():
     assert terms["fitness"][0] == pytest.approx(-1.0 - 0.1 * 2.5)
 
 
+def test_straight_distance_pays_forward_progress_less_the_sideways_drift():
+    """Three episodes of the same gait terms, going straight, curving off to +y and to -y: w_d = 2,
+    D = 2 (dx - |dy|); the curving ones earn less than the straight one of the same dx."""
+    config = FitnessConfig(distance="straight", distance_weight=2.0, movement_weight=0.1, asymmetry_weight=0.0)
+    targets = np.repeat(TARGETS, 3, axis=0)
+    terms = episode_terms(targets, np.array([0.5, 0.5, -0.2]), np.array([False] * 3), config,
+                          displacement_y=np.array([0.0, 0.3, -0.1]))
+    assert terms["distance"].tolist() == pytest.approx([2 * 0.5, 2 * (0.5 - 0.3), 2 * (-0.2 - 0.1)])
+    assert terms["fitness"].tolist() == pytest.approx([1.0 - 0.25, 0.4 - 0.25, -0.6 - 0.25])
+    with pytest.raises(ValueError, match="displacement_y"):
+        episode_terms(TARGETS, np.array([0.5]), NOT_DIVERGED, config)
+
+
+def test_the_straight_distance_reads_the_engines_sideways_displacement():
+    """Through the engine: the episode's D is w_d (dx - |dy|) of its own core displacement."""
+    from decloco.bodies import build_model, standard_body
+    from decloco.controllers import make_controller, random_params
+    from decloco.fitness import evaluate
+    from decloco.simulation import SimulationConfig, make_engine
+
+    controller = make_controller("decloco")
+    params = random_params(controller, 3, seed=2) * 2.0
+    with make_engine([build_model(standard_body("gecko"))], SimulationConfig(seconds=1.0), 1) as engine:
+        evaluation = evaluate(engine, controller, params, FitnessConfig(distance="straight"))
+    episodes = evaluation.episodes["gecko"]
+    dx, dy = episodes.core_end[:, 0] - episodes.core_start[:, 0], episodes.core_end[:, 1] - episodes.core_start[:, 1]
+    assert np.abs(dy).max() > 0  # the gaits drift sideways, so the test tells the forms apart
+    np.testing.assert_allclose(evaluation.bodies["gecko"]["distance"], 3.0 * (dx - np.abs(dy)), rtol=0, atol=1e-15)
+
+
 def test_movement_warmup_skips_the_first_control_steps():
     terms = episode_terms(TARGETS, np.array([0.0]), NOT_DIVERGED, FitnessConfig(movement_warmup=1))
     # Only the change from step 1 to step 2 counts: m = (0, 4).

@@ -3,7 +3,9 @@
 With a_{t,j} the target of hinge j at control step t, n_J the number of hinges and dx the
 core's forward (x) displacement:
 
-- distance  D = w_d · dx²  (``distance = "squared"``, the paper's) or w_d · dx (``"forward"``)
+- distance  D = w_d · dx²  (``distance = "squared"``, the paper's), w_d · dx (``"forward"``), or
+  w_d · (dx − |dy|) (``"straight"``: forward progress less the sideways drift, so a gait that
+  curves off +x earns less than one that goes straight as far; dy the core's displacement along y)
 - movement  M = Σ_{t>w} Σ_j (a_{t,j} − a_{t−1,j})² / n_J, and M = 0.5 if it is 0
 - asymmetry σ_A = standard deviation over hinges of m_j = Σ_{t>w} (a_{t,j} − a_{t−1,j})²
 - F = D − w_m · M − w_a · σ_A
@@ -30,7 +32,7 @@ if TYPE_CHECKING:
 FITNESS_FLOOR = -1000.0
 STILL_MOVEMENT = 0.5  # the movement of a robot that never moves its joints
 FITNESS_TERMS = ("fitness", "distance", "movement", "asymmetry")  # what episode_terms returns
-DISTANCE_FORMS = ("squared", "forward")
+DISTANCE_FORMS = ("squared", "forward", "straight")
 AGGREGATES = ("min", "mean")
 
 
@@ -73,10 +75,12 @@ class FitnessConfig:
 
 
 def episode_terms(targets: np.ndarray, displacement_x: np.ndarray, diverged: np.ndarray,
-                  config: FitnessConfig = FitnessConfig()) -> dict[str, np.ndarray]:
+                  config: FitnessConfig = FitnessConfig(), *, displacement_y: np.ndarray | None = None
+                  ) -> dict[str, np.ndarray]:
     """Per-episode terms for one body: distance, movement, asymmetry, fitness (each (episodes,)).
 
-    targets: (episodes x controls x hinges); displacement_x, diverged: (episodes,).
+    targets: (episodes x controls x hinges); displacement_x, diverged, displacement_y: (episodes,);
+    displacement_y is needed by ``distance = "straight"`` only.
     """
     changes = np.diff(targets[:, config.movement_warmup:], axis=1) ** 2
     per_hinge = changes.sum(axis=1)  # m_j: (episodes x hinges)
@@ -84,7 +88,12 @@ def episode_terms(targets: np.ndarray, displacement_x: np.ndarray, diverged: np.
     movement = np.where(movement == 0.0, STILL_MOVEMENT, movement)
     asymmetry = per_hinge.std(axis=1)
     dx = np.asarray(displacement_x, dtype=np.float64)
-    distance = config.distance_weight * (dx**2 if config.distance == "squared" else dx)
+    if config.distance == "straight":
+        if displacement_y is None:
+            raise ValueError('distance = "straight" needs each episode\'s displacement_y')
+        distance = config.distance_weight * (dx - np.abs(np.asarray(displacement_y, dtype=np.float64)))
+    else:
+        distance = config.distance_weight * (dx**2 if config.distance == "squared" else dx)
     fitness = distance - config.movement_weight * movement - config.asymmetry_weight * asymmetry
     fitness = np.where(diverged, FITNESS_FLOOR, fitness)
     return {"distance": distance, "movement": movement, "asymmetry": asymmetry, "fitness": fitness}
@@ -137,7 +146,8 @@ def evaluate(engine: EpisodeEngine, controller: Controller, params: np.ndarray,
     means, per_episode, returned = {}, {}, {}
     for episodes in engine.run(controller, tiled, **run_options):
         name = episodes.body_name
-        terms = episode_terms(episodes.targets, episodes.displacement_x, episodes.diverged, config)
+        terms = episode_terms(episodes.targets, episodes.displacement_x, episodes.diverged, config,
+                              displacement_y=episodes.displacement_y)
         terms["displacement_x"] = episodes.displacement_x
         terms["diverged"] = episodes.diverged
         shaped = {term: np.asarray(values).reshape(solutions, repeats) for term, values in terms.items()}

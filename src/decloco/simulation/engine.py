@@ -100,6 +100,10 @@ class BodyEpisodes:
     def displacement_x(self) -> np.ndarray:
         return self.core_end[:, 0] - self.core_start[:, 0]
 
+    @property
+    def displacement_y(self) -> np.ndarray:
+        return self.core_end[:, 1] - self.core_start[:, 1]
+
 
 def default_threads() -> int:
     """The machine's cores available to this process."""
