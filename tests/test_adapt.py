@@ -95,7 +95,9 @@ def test_zero_offsets_are_the_start_to_the_bit(name, space):
     try:
         searched = search_space(space, controller, start)
     except UserError:
-        assert space == "body" and name == "cpg"  # no frame to turn and no sinusoids
+        from decloco.controllers import CPG
+
+        assert space == "body" and isinstance(controller, CPG)  # Revolve2's CPGs: no frame to turn, no sinusoids
         return
     assert np.array_equal(searched.expand(np.zeros((2, searched.size))), np.stack([start, start]))
 

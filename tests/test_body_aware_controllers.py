@@ -17,7 +17,7 @@ import pytest
 from decloco.bodies import body_from_tree, build_model, hinge_layout, standard_body
 from decloco.bodies.geometry import HINGE_RANGE
 from decloco.controllers import (CONTROLLERS, SCN, ControllerKind, Observation, controller_names, make_controller,
-                                 read_params, register, unregister)
+                                 random_params, read_params, register, unregister)
 from decloco.controllers.networks import CPG_DT, POSITION_SCALE, cpg_connections
 from decloco.simulation import Engine, SimulationConfig
 
@@ -129,6 +129,62 @@ def test_cpg_targets_follow_revolve2s_equations_on_two_hinges():
         np.testing.assert_allclose(got[0], X[:2] * HINGE_RANGE, atol=1e-12)
         np.testing.assert_allclose(state["cpg"][0], X, atol=1e-12)
     assert CPG_DT == 1 / 60
+
+
+@pytest.mark.parametrize("period", [0.017, 0.05])
+def test_the_exact_cpg_follows_revolve2_with_sine_bounded_weights_at_the_real_control_period(period):
+    """cpg-exact on the same two hinges: Revolve2's CPPN output is a signed sine, so each weight is
+    sin(network output), in [-1, 1]; and its dt is the time between two brain calls, here the
+    engine's control period (17 ms as decloco simulates, 50 ms as Revolve2's standard 20 Hz)."""
+    layout = layout_of({"type": "core", "children": {"front": {"type": "hinge", "children": {
+        "attachment": {"type": "hinge"}}}}})
+    exact = make_controller("cpg-exact")
+    params = np.random.default_rng(3).normal(0, 1.5, (1, exact.num_params))
+    p = params[0]
+    W1, w2, b2 = p[:112].reshape(16, 7), p[112:128], p[128]
+
+    def cppn(g1, g2):
+        return math.sin(float(w2 @ np.tanh(W1 @ np.array([1.0, *g1, *g2])) + b2))
+
+    c11, c22, c12 = cppn((1, 0, 0), (1, 0, 0)), cppn((2, 0, 0), (2, 0, 0)), cppn((1, 0, 0), (2, 0, 0))
+    W = np.array([[0, c12, c11, 0], [-c12, 0, 0, c22], [-c11, 0, 0, 0], [0, -c22, 0, 0]])
+    X = np.array([1, 1, -1, -1]) * 0.5 * math.sqrt(2)
+    timed = exact.at_period(period)
+    assert exact.dt == CPG_DT and timed.dt == period and timed.num_params == exact.num_params
+    prepared, state = timed.prepare(params, layout, num_controls=5)
+    np.testing.assert_allclose(prepared["W"][0], W, atol=1e-12)
+    assert np.abs(prepared["W"]).max() <= 1.0
+    seen = observation(1, 2)
+    for t in range(5):
+        A1 = W @ X
+        A2 = W @ (X + period / 2 * A1)
+        A3 = W @ (X + period / 2 * A2)
+        A4 = W @ (X + period * A3)
+        X = np.clip(X + period / 6 * (A1 + 2 * (A2 + A3) + A4), -1, 1)
+        got, state = timed.targets(prepared, state, seen, t)
+        np.testing.assert_allclose(got[0], X[:2] * HINGE_RANGE, atol=1e-12)
+    # cpg, as its runs were trained, is unchanged: its weights unbounded, its dt 1/60 s whatever the engine
+    assert make_controller("cpg").at_period(period).dt == CPG_DT
+
+
+def test_the_engine_runs_the_exact_cpg_at_its_own_control_period():
+    """The C engine tells cpg-exact its control period (control_period x timestep): the same
+    parameters at another period give other targets, and cpg (fixed 1/60 s) the same ones."""
+    robot = build_model(standard_body("spider"))
+    layout = hinge_layout(robot)
+    for name, differs in (("cpg-exact", True), ("cpg", False)):
+        controller = make_controller(name)
+        params = random_params(controller, 2, seed=4)
+        runs = []
+        for period in (17, 50):
+            config = SimulationConfig(seconds=0.2, control_period=period)
+            with Engine([robot], config=config, threads=1) as engine:
+                (episodes,) = engine.run(controller, params)
+            prepared, state = controller.at_period(period * 0.001).prepare(params, layout, config.num_controls)
+            expected, _ = controller.at_period(period * 0.001).targets(prepared, state, observation(2, layout.num_hinges), 0)
+            np.testing.assert_allclose(episodes.targets[:, 0], expected, atol=1e-12)  # the open loop's first step
+            runs.append(episodes.targets[:, 0])
+        assert (not np.allclose(runs[0], runs[1])) == differs, name
 
 
 def test_cpg_is_open_loop_and_its_state_is_all_it_carries():

@@ -23,7 +23,7 @@ runs it on the host and says so (simulation/warp_engine.py).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -93,6 +93,13 @@ class Controller:
                 f"got {params.shape[-1] if params.ndim else 0}"
             )
         return {name: params[:, part] for name, part in self.parameter_slices().items()}
+
+    def at_period(self, seconds: float) -> "Controller":
+        """This controller for a simulation whose control step lasts ``seconds`` (what the
+        engines call before ``prepare``): itself, for every kind whose targets do not depend on
+        the real time between calls; a kind that integrates over it (``CPGExact``) returns a copy
+        that knows it."""
+        return self
 
     def prepare(self, params: np.ndarray, layout: HingeLayout, num_controls: int) -> tuple[Arrays, Arrays]:
         """(prepared, initial state) for ``params`` (E x num_params) on the body ``layout`` describes."""
@@ -407,8 +414,13 @@ class CPG(Controller):
         start = np.concatenate([np.full(hinges, 0.5 * math.sqrt(2)), np.full(hinges, -0.5 * math.sqrt(2))])
         return {"W": matrix}, {"cpg": np.tile(start, (episodes, 1))}
 
+    @property
+    def dt(self) -> float:
+        """The time step the CPG's state is integrated over per control step (s)."""
+        return CPG_DT
+
     def targets(self, prepared, state, observation, t, xp=np):
-        W, x, dt = prepared["W"], state["cpg"], CPG_DT
+        W, x, dt = prepared["W"], state["cpg"], self.dt
         def product(v):
             return portable.contract("eij,ej->ei", W, v, xp=xp)
 
@@ -419,3 +431,24 @@ class CPG(Controller):
         x = xp.clip(x + dt / 6 * (a1 + 2 * (a2 + a3) + a4), -1.0, 1.0)
         hinges = x.shape[1] // 2
         return xp.clip(x[:, :hinges] * HINGE_RANGE, -HINGE_RANGE, HINGE_RANGE), {"cpg": x}
+
+
+@dataclass(frozen=True)
+class CPGExact(CPG):
+    """Revolve2's CPG as Revolve2 runs it, where ``CPG`` differs (kept as trained, for its runs):
+    every weight is the shared network's output through a sine, as Revolve2's CPPN output neuron
+    (a signed sine) bounds its weights to [-1, 1]; and the state is integrated over the real
+    control period (``period``, set by the engine through ``at_period``), as Revolve2's dt is the
+    time between two calls of its brain (1 / control frequency), not a fixed 1/60 s."""
+
+    period: float = CPG_DT  # s: the time between two control steps of the simulation it runs in
+
+    def at_period(self, seconds: float) -> "CPGExact":
+        return replace(self, period=float(seconds))
+
+    @property
+    def dt(self) -> float:
+        return self.period
+
+    def weights(self, params: np.ndarray, queries: np.ndarray) -> np.ndarray:
+        return portable.sin(super().weights(params, queries))

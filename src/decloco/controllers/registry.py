@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from decloco.controllers.networks import CPG, MLP4, SCN, Controller, GlobalSCN, WaveSCN
+from decloco.controllers.networks import CPG, MLP4, SCN, Controller, CPGExact, GlobalSCN, WaveSCN
 from decloco.controllers.steer import SteerSCN
 from decloco.errors import UserError
 
@@ -59,6 +59,8 @@ CONTROLLERS: dict[str, ControllerKind] = {
         ControllerKind("scn0", "#009E73", SCN, fixed_neighbours=0, ablates="neighbours"),
         ControllerKind("mlp4", "#D55E00", MLP4, ablates="sinusoids"),
         ControllerKind("cpg", "#CC79A7", CPG, fixed_neighbours=0, adds="Revolve2's CPG network, weights from grid positions"),
+        ControllerKind("cpg-exact", "#882255", CPGExact, fixed_neighbours=0,
+                       adds="Revolve2's CPG as Revolve2 runs it: sine-bounded weights, dt the real control period"),
         ControllerKind("wave", "#E69F00", WaveSCN, adds="a travelling wave: phase and amplitude from rest position"),
         ControllerKind("steer", "#56B4E9", SteerSCN, adds="the wave, its amplitude tilted across the body by the heading"),
         ControllerKind("global", "#000000", GlobalSCN, adds="poses in the heading frame, the core's velocity and heading"),

@@ -105,6 +105,15 @@ class BodyEpisodes:
         return self.core_end[:, 1] - self.core_start[:, 1]
 
 
+def _at_period(controller, seconds: float):
+    """The controller for control steps ``seconds`` apart: its ``at_period`` (a kind that
+    integrates over the real time between calls, ``cpg-exact``, learns it so) where it has one;
+    the rest of the protocol (``prepare``, ``targets``) needs no such method, so a controller
+    without it (a test's stand-in, the bench's sine gait) is used as it is."""
+    at_period = getattr(controller, "at_period", None)
+    return at_period(seconds) if at_period is not None else controller
+
+
 def default_threads() -> int:
     """The machine's cores available to this process."""
     try:
@@ -251,6 +260,7 @@ class Engine:
         config = self.config
         hinges, period, controls = robot.num_hinges, config.control_period, config.num_controls
         episodes = len(params)
+        controller = _at_period(controller, period * config.timestep)
         prepared, memory = controller.prepare(params, self.layouts[index], controls)
 
         state = np.tile(rest_state, (episodes, 1)) if start is None else np.array(start, dtype=np.float64)

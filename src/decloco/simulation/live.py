@@ -16,7 +16,7 @@ from decloco.bodies.geometry import HINGE_RANGE
 from decloco.bodies.layout import hinge_layout
 from decloco.bodies.mjcf import RobotModel
 from decloco.controllers.networks import STATE_SIZE, Controller, Observation
-from decloco.simulation.engine import SimulationConfig, _observe
+from decloco.simulation.engine import SimulationConfig, _at_period, _observe
 from decloco.simulation.perturbation import target_perturbations
 
 FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -55,6 +55,7 @@ class LiveEpisode:
         mujoco.mj_setState(self.model, self.data, self._rest, FULLPHYSICS)
         mujoco.mj_forward(self.model, self.data)
         self.start = self.data.qpos[:3].copy()
+        self.controller = _at_period(self.controller, self.config.control_period * self.config.timestep)
         self.prepared, self.memory = self.controller.prepare(self.params, self._layout, self.config.num_controls)
         self.step_index = 0
         self._steps = 0  # physics steps done

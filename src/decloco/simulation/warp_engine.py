@@ -36,7 +36,7 @@ from decloco.bodies.mjcf import CORE_SENSOR_SIZE, HINGE_SENSOR_SIZE, RobotModel
 from decloco.bodies.layout import hinge_layout
 from decloco.controllers.networks import Controller, Observation
 from decloco.errors import UserError
-from decloco.simulation.engine import WARP_DEVICES, BodyEpisodes, SimulationConfig
+from decloco.simulation.engine import WARP_DEVICES, BodyEpisodes, SimulationConfig, _at_period
 
 DEVICES = WARP_DEVICES
 # MuJoCo resets a state whose entries pass this (mjMAXVAL); Warp does not, so we check.
@@ -257,6 +257,7 @@ class _WarpBody:
         hinges, period, controls = robot.num_hinges, config.control_period, config.num_controls
         device = self.engine._torch_device
         episodes = len(params)
+        controller = _at_period(controller, period * config.timestep)
         policy = _policy(controller, params, self.layout, controls, device)
         data = self._batch(episodes)
 
