@@ -480,9 +480,14 @@ def test_a_bad_manifest_is_one_line_and_writes_nothing(run_cli, study_dir, tmp_p
 def test_shipped_models_load_and_evaluate_to_what_training_recorded():
     """models/*.json: each re-runs on its first training body to what its run recorded: the
     selection's perturbed median (the run's own draws) or, for a deterministic run, its episode."""
+    checked = {}  # a model shipped twice (the generalist is often a shipped group's seed) is re-run once
     for path in sorted((Path(__file__).parent.parent / "models").glob("*.json")):
         assert (path.parent / f"{path.stem}.generations.csv").is_file()
-        assert reproduces_its_record(path)
+        record = json.loads(path.read_text())
+        same = json.dumps({key: record.get(key) for key in ("controller", "params", "perturbed", "config")}, sort_keys=True)
+        if same not in checked:
+            checked[same] = reproduces_its_record(path)
+        assert checked[same], path.name
     assert {p.stem for p in (Path(__file__).parent.parent / "models").glob("*.json")} >= {"decloco", "scn0", "mlp4"}
 
 
