@@ -95,6 +95,15 @@ def test_cpg_couples_what_revolve2s_neighbour_walk_reaches():
     assert cpg_connections(siblings).shape == (0, 2)
 
 
+def revolve2_step(W: np.ndarray, X: np.ndarray, dt: float) -> np.ndarray:
+    """One step of BrainCpgInstance._rk45 (the classic 4-stage formula) of X' = WX, clipped to ±1."""
+    A1 = W @ X
+    A2 = W @ (X + dt / 2 * A1)
+    A3 = W @ (X + dt / 2 * A2)
+    A4 = W @ (X + dt * A3)
+    return np.clip(X + dt / 6 * (A1 + 2 * (A2 + A3) + A4), -1, 1)
+
+
 def test_cpg_targets_follow_revolve2s_equations_on_two_hinges():
     """Two hinges in a row (core - hinge - hinge), written down from BrainCpgInstance and
     CpgNetworkStructure: state [x1, x2, y1, y2] from [+√2/2, +√2/2, -√2/2, -√2/2];
@@ -119,12 +128,7 @@ def test_cpg_targets_follow_revolve2s_equations_on_two_hinges():
     np.testing.assert_array_equal(state["cpg"][0], X)
     seen = observation(1, 2)
     for t in range(5):
-        dt = 1 / 60
-        A1 = W @ X
-        A2 = W @ (X + dt / 2 * A1)
-        A3 = W @ (X + dt / 2 * A2)
-        A4 = W @ (X + dt * A3)
-        X = np.clip(X + dt / 6 * (A1 + 2 * (A2 + A3) + A4), -1, 1)
+        X = revolve2_step(W, X, 1 / 60)
         got, state = controller.targets(prepared, state, seen, t)
         np.testing.assert_allclose(got[0], X[:2] * HINGE_RANGE, atol=1e-12)
         np.testing.assert_allclose(state["cpg"][0], X, atol=1e-12)
@@ -156,11 +160,7 @@ def test_the_exact_cpg_follows_revolve2_with_sine_bounded_weights_at_the_real_co
     assert np.abs(prepared["W"]).max() <= 1.0
     seen = observation(1, 2)
     for t in range(5):
-        A1 = W @ X
-        A2 = W @ (X + period / 2 * A1)
-        A3 = W @ (X + period / 2 * A2)
-        A4 = W @ (X + period * A3)
-        X = np.clip(X + period / 6 * (A1 + 2 * (A2 + A3) + A4), -1, 1)
+        X = revolve2_step(W, X, period)
         got, state = timed.targets(prepared, state, seen, t)
         np.testing.assert_allclose(got[0], X[:2] * HINGE_RANGE, atol=1e-12)
     # cpg, as its runs were trained, is unchanged: its weights unbounded, its dt 1/60 s whatever the engine
