@@ -79,7 +79,7 @@ def plain_loop(robot: RobotModel, controller, params_row, config):
     mujoco.mj_forward(model, data)
     start = data.qpos[:3].copy()
     hinges = robot.num_hinges
-    controller = controller.at_period(config.control_period * config.timestep)  # the seconds between its calls
+    controller = controller.at_period(config.control_seconds)  # the seconds between its calls
     prepared, state = controller.prepare(params_row[None], hinge_layout(robot), config.num_controls)
     targets = []
     done = 0

@@ -345,4 +345,4 @@ def rk4_like(config: SimulationConfig) -> SimulationConfig:
     from dataclasses import replace
 
     return replace(config, integrator="rk4", timestep=0.001,
-                   control_period=round(config.control_period * config.timestep / 0.001))
+                   control_period=round(config.control_seconds / 0.001))

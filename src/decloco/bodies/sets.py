@@ -84,8 +84,11 @@ def _expand(token: str, training: Sequence[str]) -> list[Body]:
         inner = token[len(MIRRORED):].strip()
         if not inner:
             raise BodyError(f"{token!r}: mirrored:TOKEN mirrors the bodies TOKEN names, e.g. mirrored:train")
-        return [twin for body in _expand(inner, training) for twin in (body, mirrored(body)) if twin is body
-                or twin.root != body.root]
+        bodies = []
+        for body in _expand(inner, training):
+            twin = mirrored(body)
+            bodies += [body] if twin.root == body.root else [body, twin]  # a body that is its own mirror once
+        return bodies
     if token.endswith(MIRROR_SUFFIX) and not Path(token).exists() and len(token) > len(MIRROR_SUFFIX):
         return [mirrored(body) for body in _expand(token[: -len(MIRROR_SUFFIX)], training)]
     if token == "standard":

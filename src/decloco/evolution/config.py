@@ -114,7 +114,7 @@ def judge_control_period(simulation: SimulationConfig, timestep: float) -> int:
     """The control period in steps of ``timestep`` that lasts as long as ``simulation``'s (its
     control_period steps of its timestep); UserError where ``timestep`` does not divide it: the
     judge would otherwise show the controller another period than the one it trained with."""
-    period = simulation.control_period * simulation.timestep
+    period = simulation.control_seconds
     steps = period / timestep
     if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or round(steps) < 1:
         raise UserError(f"[judge] timestep {timestep:g} s does not divide the control period of "

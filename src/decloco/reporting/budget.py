@@ -22,7 +22,7 @@ from decloco.controllers import CONTROLLERS
 from decloco.reporting.claims import GOAL_DISTANCE_M, SIX
 from decloco.reporting.results import Group, RunResult, Study
 from decloco.reporting.runs import running_best, running_worst
-from decloco.reporting.statistics import bootstrap_mean, decide, unverdicted
+from decloco.reporting.statistics import ONE_SEED, bootstrap_mean, decide
 
 PAPER_GENERATIONS = 400  # the paper's hyperparameter table
 PAPER_POPSIZE = 254
@@ -127,8 +127,7 @@ class BudgetClaim:
 
 
 def _one_seed(holds: bool, seeds: int) -> str:
-    point = "holds" if holds else "does not hold"
-    return unverdicted(point) if seeds == 1 else point
+    return ONE_SEED if seeds == 1 else "holds" if holds else "does not hold"
 
 
 def _all_seeds(values: list[bool]) -> str:

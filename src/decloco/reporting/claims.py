@@ -13,7 +13,7 @@ from decloco.controllers import CONTROLLERS
 from decloco.reporting.evaluation import TRANSFER_THRESHOLDS_M
 from decloco.reporting.statistics import (
     RATIO_MIN_TRAINING_M, Interval, bootstrap_difference, bootstrap_mean, bootstrap_ratio, cliffs_delta, cohens_d, decide,
-    generalisation_ratio, interquartile_mean, performance_profile, probability_of_improvement, unverdicted,
+    generalisation_ratio, interquartile_mean, performance_profile, probability_of_improvement, ONE_SEED,
 )
 
 from decloco.reporting.results import Group, Study
@@ -182,9 +182,9 @@ def paper_claims(study: Study) -> list[Claim]:
 
 def _equivalence(difference: Interval, margin: float) -> str:
     """Equivalence within ±margin (the interval inside it), difference (the interval excludes 0),
-    else undecided; one seed: no verdict, with the point value against the margin."""
+    else undecided; one seed: no verdict (``ONE_SEED``)."""
     if not difference.defined:
-        return unverdicted("holds" if abs(difference.value) <= margin else "does not hold")
+        return ONE_SEED
     if -margin <= difference.low and difference.high <= margin:
         return "holds"
     return "does not hold" if difference.low > 0 or difference.high < 0 else "undecided"

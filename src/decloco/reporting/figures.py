@@ -81,12 +81,12 @@ def series_colours(kinds: Sequence[str]) -> list[str]:
     colours: list[str] = []
     seen: dict[str, int] = {}
     spare = (to_hex(colour) for colour in SPARE_COLOURS)
+    hues = (to_hex(hsv_to_rgb((0.618034 * step % 1.0, 0.65, 0.75))) for step in count(1))  # the last resort
     for kind in kinds:
         index = seen.get(kind, 0)
         seen[kind] = index + 1
         base = CONTROLLERS[kind].colour if kind in CONTROLLERS else None
         shades = (_shade(base, shade) for shade in range(index, 9)) if base is not None else ()
-        hues = (to_hex(hsv_to_rgb((0.618034 * step % 1.0, 0.65, 0.75))) for step in count(1))  # the last resort
         colours.append(next(colour for colour in chain(shades, spare, hues) if colour not in colours))
     return colours
 
@@ -221,6 +221,27 @@ def displacement_figure(report: Report, title: str) -> Figure:
     return figure
 
 
+def _profile_range(scores) -> tuple[np.ndarray, float, float]:
+    """(thresholds, low, high) for profiles of these (seeds, bodies) matrices: 121 distances from
+    below the 1st percentile of every score (and -0.1 m) to above the 99th (and 0.5 m)."""
+    low, high = np.nanquantile(np.concatenate([np.ravel(matrix) for matrix in scores]), [0.01, 0.99])
+    low, high = min(low, -0.1), max(high, 0.5)
+    return np.linspace(low, high, 121), low, high
+
+
+def _draw_profile(axes, scores: np.ndarray, thresholds: np.ndarray, colour: str, **line) -> None:
+    """One performance profile (``statistics.performance_profile``) with its band, where it has one."""
+    profile = performance_profile(scores, thresholds)
+    if np.isfinite(profile.low).any():
+        axes.fill_between(thresholds, profile.low, profile.high, color=colour, alpha=0.18, linewidth=0)
+    axes.plot(thresholds, profile.share, color=colour, **line)
+
+
+def _transfer_thresholds(axes) -> None:
+    for threshold in TRANSFER_THRESHOLDS_M:
+        axes.axvline(threshold, color="#7f7f7f", linestyle=":", linewidth=1)
+
+
 def transfer_figure(pools: dict[str, dict[str, tuple[str, np.ndarray]]], body_set: str) -> Figure:
     """The held-out bodies, model by model: per training pool, a panel of performance profiles
     (the share of (seed, body) pairs whose median dx reaches at least each distance, with its
@@ -233,9 +254,7 @@ def transfer_figure(pools: dict[str, dict[str, tuple[str, np.ndarray]]], body_se
     colour = dict(zip(names, series_colours(kinds)))
     scores = {name: np.atleast_2d(np.asarray(dx, dtype=float)) for groups in pools.values()
               for name, (_, dx) in groups.items()}
-    every = np.concatenate([matrix.ravel() for matrix in scores.values()])
-    low, high = np.nanquantile(every, [0.01, 0.99])
-    thresholds = np.linspace(min(low, -0.1), max(high, 0.5), 121)
+    thresholds, low, high = _profile_range(scores.values())
     columns = len(pools)
     figure = Figure(figsize=(max(11.0, 4.2 * columns), 4.0 + 0.32 * len(names) + 3.2), layout="constrained")
     FigureCanvasAgg(figure)
@@ -246,12 +265,8 @@ def transfer_figure(pools: dict[str, dict[str, tuple[str, np.ndarray]]], body_se
         panel = axes[f"pool {index}"]
         panel.grid(True, alpha=0.3)
         for name in groups:
-            profile = performance_profile(scores[name], thresholds)
-            if np.isfinite(profile.low).any():
-                panel.fill_between(thresholds, profile.low, profile.high, color=colour[name], alpha=0.18, linewidth=0)
-            panel.plot(thresholds, profile.share, color=colour[name], linewidth=1.8, label=name)
-        for threshold in TRANSFER_THRESHOLDS_M:
-            panel.axvline(threshold, color="#7f7f7f", linestyle=":", linewidth=1)
+            _draw_profile(panel, scores[name], thresholds, colour[name], linewidth=1.8, label=name)
+        _transfer_thresholds(panel)
         panel.set(xlabel="median dx in 6 s (m)", ylabel="share of (seed, body) reaching it", ylim=(0, 1.02),
                   title=f"trained on {title}")
     box = axes["box"]
@@ -263,12 +278,11 @@ def transfer_figure(pools: dict[str, dict[str, tuple[str, np.ndarray]]], body_se
         patch.set_facecolor(colour[name])
     box.set_yticks(range(1, len(order) + 1),
                    [f"{name} ({scores[name].shape[0]} × {scores[name].shape[1]})" for name in order])
-    for threshold in TRANSFER_THRESHOLDS_M:
-        box.axvline(threshold, color="#7f7f7f", linestyle=":", linewidth=1)
+    _transfer_thresholds(box)
     box.axvline(0.0, color="black", linewidth=0.6)
     box.grid(True, axis="x", alpha=0.3)
     box.set(xlabel="median dx in 6 s (m) of each (seed, body), sorted by the median over them",
-            xlim=(min(low, -0.1) - 0.05, max(high, 0.5) + 0.05))
+            xlim=(low - 0.05, high + 0.05))
     figure.legend([Line2D([], [], color=colour[name], linewidth=2.2) for name in names], names,
                   loc="outside lower center", ncol=min(6, len(names)), fontsize="small")
     figure.suptitle(f"Held-out bodies ({body_set}, {bodies} bodies): bands are 95 % bootstrap intervals over bodies; "
@@ -281,22 +295,15 @@ def summary_figure(kinds: dict[str, tuple[str, np.ndarray]], body_set: str) -> F
     group that transfers best (zero-shot: no search on these bodies), with its 95 % bootstrap
     band over bodies. kinds: controller -> (group name, (seeds, bodies) median dx)."""
     figure, axes = _figure(width=9.0, height=4.0)
-    every = np.concatenate([np.ravel(dx) for _, dx in kinds.values()])
-    low, high = np.nanquantile(every, [0.01, 0.99])
-    thresholds = np.linspace(min(low, -0.1), max(high, 0.5), 121)
+    scores = {kind: np.atleast_2d(np.asarray(dx, dtype=float)) for kind, (_, dx) in kinds.items()}
+    thresholds, _, _ = _profile_range(scores.values())
     walk = TRANSFER_THRESHOLDS_M[0]
-    for colour, (kind, (group, dx)) in zip(series_colours(list(kinds)), kinds.items()):
-        scores = np.atleast_2d(np.asarray(dx, dtype=float))
-        profile = performance_profile(scores, thresholds)
-        if np.isfinite(profile.low).any():
-            axes.fill_between(thresholds, profile.low, profile.high, color=colour, alpha=0.18, linewidth=0)
-        reached = performance_profile(scores, [walk]).share[0]
-        seeds = scores.shape[0]
-        axes.plot(thresholds, profile.share, color=colour, linewidth=2.0,
-                  label=f"{kind}: {reached:.0%}\n({group}, {seeds} seed{'s' * (seeds > 1)})")
-    for threshold in TRANSFER_THRESHOLDS_M:
-        axes.axvline(threshold, color="#7f7f7f", linestyle=":", linewidth=1)
-    bodies = np.atleast_2d(next(iter(kinds.values()))[1]).shape[1]
+    for colour, (kind, (group, _)) in zip(series_colours(list(kinds)), kinds.items()):
+        reached, seeds = float(np.mean(scores[kind] >= walk)), scores[kind].shape[0]  # the profile at walk
+        _draw_profile(axes, scores[kind], thresholds, colour, linewidth=2.0,
+                      label=f"{kind}: {reached:.0%}\n({group}, {seeds} seed{'s' * (seeds > 1)})")
+    _transfer_thresholds(axes)
+    bodies = next(iter(scores.values())).shape[1]
     axes.set(xlabel="median forward displacement dx in 6 s (m)", ylabel="share of (seed, body) reaching it",
              ylim=(0, 1.02))
     figure.suptitle(f"Zero-shot on {bodies} bodies nobody trained on ({body_set}), each kind's best group\n"

@@ -140,7 +140,7 @@ def _scores(scores) -> np.ndarray:
     return a
 
 
-def _over_bodies(scores: np.ndarray, per_body_statistic, *outputs) -> tuple[np.ndarray, np.ndarray]:
+def _over_bodies(scores: np.ndarray, per_body_statistic) -> tuple[np.ndarray, np.ndarray]:
     """Bootstrap bands of ``per_body_statistic(matrix)`` where the bodies are resampled with each
     body's column (its seeds) kept together: the seeds' rows go in as paired samples."""
     if scores.shape[1] < 2:
@@ -263,13 +263,7 @@ def bootstrap_ratio(numerator, denominator) -> Interval:
     return Interval(value, *percentile_interval((top, bottom), _ratio_of_means, paired=True))
 
 
-ONE_SEED = "untested (one seed)"
-
-
-def unverdicted(point: str) -> str:
-    """What a rule that needs an interval says of one seed: ``ONE_SEED``, no verdict word; the
-    numbers beside it say where its one value lies (``point``, the way it falls, is not shown)."""
-    return ONE_SEED
+ONE_SEED = "untested (one seed)"  # what a rule that needs an interval says of one seed: no verdict word
 
 
 def decide(intervals, threshold: float) -> str:
@@ -278,8 +272,7 @@ def decide(intervals, threshold: float) -> str:
     seed (no interval) there is no verdict: 'untested (one seed)'."""
     intervals = list(intervals)
     if not all(interval.defined for interval in intervals):
-        point = all(interval.value >= threshold for interval in intervals)
-        return unverdicted("holds" if point else "does not hold")
+        return ONE_SEED
     if all(interval.low >= threshold for interval in intervals):
         return "holds"
     return "does not hold" if any(interval.high < threshold for interval in intervals) else "undecided"

@@ -187,11 +187,10 @@ def _figures(study: Study, folder: Path) -> list[Path]:
                 first.controller_name, held_out_scores(group))
         written += figures.save_figure(figures.transfer_figure(pools, study.transfer_set),
                                        folder / "transfer_held_out", formats=("png",), dpi=80)
-        best: dict[str, Group] = {}  # per kind, the group with the highest held-out median (seed mean)
+        by_kind: dict[str, list[Group]] = {}
         for group in study.transfer_groups:
-            kind = group.runs[0].run.controller_name
-            if kind not in best or held_out_median(group) > held_out_median(best[kind]):
-                best[kind] = group
+            by_kind.setdefault(group.runs[0].run.controller_name, []).append(group)
+        best = {kind: max(groups, key=held_out_median) for kind, groups in by_kind.items()}  # the first on a tie
         kinds = {kind: (group.name, held_out_scores(group)) for kind, group in best.items()}
         written += figures.save_figure(figures.summary_figure(kinds, study.transfer_set),
                                        folder / "summary_held_out", formats=("png",), dpi=100)

@@ -73,6 +73,11 @@ class SimulationConfig:
         return f"{self.integrator}, {self.timestep * 1000:g} ms" + (", warp" if self.backend == "warp" else "")
 
     @property
+    def control_seconds(self) -> float:
+        """The real time between two control steps (s): control_period physics steps of timestep."""
+        return self.control_period * self.timestep
+
+    @property
     def num_controls(self) -> int:
         """Control steps in an episode (6 s: 353; the last holds for the 16 steps left)."""
         return math.ceil(self.steps / self.control_period)
@@ -105,13 +110,13 @@ class BodyEpisodes:
         return self.core_end[:, 1] - self.core_start[:, 1]
 
 
-def _at_period(controller, seconds: float):
-    """The controller for control steps ``seconds`` apart: its ``at_period`` (a kind that
-    integrates over the real time between calls, ``cpg-exact``, learns it so) where it has one;
-    the rest of the protocol (``prepare``, ``targets``) needs no such method, so a controller
-    without it (a test's stand-in, the bench's sine gait) is used as it is."""
+def _at_period(controller, config: SimulationConfig):
+    """The controller for ``config``'s control steps: its ``at_period(config.control_seconds)`` (a
+    kind that integrates over the real time between calls, ``cpg-exact``, learns it so) where it
+    has one; the rest of the protocol (``prepare``, ``targets``) needs no such method, so a
+    controller without it (a test's stand-in, the bench's sine gait) is used as it is."""
     at_period = getattr(controller, "at_period", None)
-    return at_period(seconds) if at_period is not None else controller
+    return at_period(config.control_seconds) if at_period is not None else controller
 
 
 def default_threads() -> int:
@@ -260,7 +265,7 @@ class Engine:
         config = self.config
         hinges, period, controls = robot.num_hinges, config.control_period, config.num_controls
         episodes = len(params)
-        controller = _at_period(controller, period * config.timestep)
+        controller = _at_period(controller, config)
         prepared, memory = controller.prepare(params, self.layouts[index], controls)
 
         state = np.tile(rest_state, (episodes, 1)) if start is None else np.array(start, dtype=np.float64)

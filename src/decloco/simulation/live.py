@@ -55,7 +55,7 @@ class LiveEpisode:
         mujoco.mj_setState(self.model, self.data, self._rest, FULLPHYSICS)
         mujoco.mj_forward(self.model, self.data)
         self.start = self.data.qpos[:3].copy()
-        self.controller = _at_period(self.controller, self.config.control_period * self.config.timestep)
+        self.controller = _at_period(self.controller, self.config)
         self.prepared, self.memory = self.controller.prepare(self.params, self._layout, self.config.num_controls)
         self.step_index = 0
         self._steps = 0  # physics steps done

@@ -257,7 +257,7 @@ class _WarpBody:
         hinges, period, controls = robot.num_hinges, config.control_period, config.num_controls
         device = self.engine._torch_device
         episodes = len(params)
-        controller = _at_period(controller, period * config.timestep)
+        controller = _at_period(controller, config)
         policy = _policy(controller, params, self.layout, controls, device)
         data = self._batch(episodes)
 
