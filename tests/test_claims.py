@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from decloco.bodies import TEST_BODIES, TRAIN_BODIES
-from decloco.reporting.claims import SIX, paper_claims, specialist_gaps
+from decloco.reporting.claims import SIX, improvement_verdict, paper_claims, specialist_gaps
 from decloco.reporting.statistics import (
     Interval, bootstrap_difference, bootstrap_mean, bootstrap_ratio, decide, interquartile_mean, performance_profile,
     probability_of_improvement,
@@ -57,8 +57,9 @@ def test_one_seed_has_no_interval_and_no_verdict():
 
 
 def test_the_interquartile_mean_is_the_mean_of_the_middle_half_of_every_seed_and_body():
-    """rliable's IQM over a (seeds, bodies) matrix: 8 scores, the 2 lowest and 2 highest cut."""
-    scores = [[0.0, 10.0, 2.0, 3.0], [-5.0, 4.0, 5.0, 1.0]]
+    """rliable's IQM over a (seeds, bodies) matrix: 8 scores, the 2 lowest and 2 highest cut (one
+    cut each side would give 16/6, none 21/8)."""
+    scores = [[0.0, 10.0, 2.0, 3.0], [-5.0, 4.0, 6.0, 1.0]]
     assert interquartile_mean(scores).value == pytest.approx((1.0 + 2.0 + 3.0 + 4.0) / 4)
     assert interquartile_mean([[1.0, 2.0]]).defined and not interquartile_mean([[1.0], [2.0]]).defined  # one body
 
@@ -155,3 +156,10 @@ def test_a_specialist_gap_is_a_difference_of_seed_means_with_its_interval():
     (gap,) = specialist_gaps(study)
     assert gap.body == "gecko" and gap.specialist == "specialist-gecko" and gap.generalist == "decloco"
     assert gap.gap.value == pytest.approx(1.1) and 0.9 <= gap.gap.low < 1.1 < gap.gap.high <= 1.3
+
+
+@pytest.mark.parametrize("low, high, verdict", [(0.55, 0.8, "better"), (0.2, 0.45, "worse"), (0.4, 0.6, "undecided"),
+                                                (0.5, 0.7, "undecided"), (float("nan"), float("nan"), "undecided")])
+def test_a_group_beats_the_reference_when_the_interval_of_its_probability_of_improvement_clears_one_half(
+        low, high, verdict):
+    assert improvement_verdict(Interval(0.6, low, high)) == verdict

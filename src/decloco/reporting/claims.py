@@ -374,6 +374,13 @@ class TransferAggregate:
     verdict: str
 
 
+def improvement_verdict(improvement: Interval) -> str:
+    """"better" when the interval of P(X > Y) lies above 0.5, "worse" below, else "undecided"."""
+    if not improvement.defined or improvement.low <= 0.5 <= improvement.high:
+        return "undecided"
+    return "better" if improvement.low > 0.5 else "worse"
+
+
 def transfer_aggregates(study: Study) -> tuple[str, list[TransferAggregate]]:
     """(the reference group, every transfer group's aggregates): the reference is the study's
     goal group (DecLoco as the paper trains it) where it has transfer runs, else the first. A
@@ -392,9 +399,7 @@ def transfer_aggregates(study: Study) -> tuple[str, list[TransferAggregate]]:
         profile = performance_profile(scores, [low])
         share = Interval(float(profile.share[0]), float(profile.low[0]), float(profile.high[0]))
         improvement = None if group is reference else probability_of_improvement(scores, theirs)
-        verdict = "" if improvement is None else (
-            "undecided" if not improvement.defined or improvement.low <= 0.5 <= improvement.high
-            else "better" if improvement.low > 0.5 else "worse")
+        verdict = "" if improvement is None else improvement_verdict(improvement)
         rows.append(TransferAggregate(group.name, scores.shape[0], scores.shape[1], interquartile_mean(scores),
                                       share, improvement, verdict))
     return reference.name, rows
