@@ -3,7 +3,10 @@
 
 Settings: RK4 at 1 ms (the paper's, the reference), implicitfast at 1 ms, 2.125 ms and 4.25 ms
 (the timesteps that divide the 17 ms control period: 17, 8 and 4 physics steps a control step,
-so the controller sees what it sees under RK4). Populations, each on each body:
+so the controller sees what it sees under RK4), then implicitfast with the solver's other cost
+knobs ([simulation] iterations and ls_iterations, cone, collisions): fewer iterations, the
+elliptic cone, module-floor contacts only, and those combined at 1 and 2.125 ms. Populations,
+each on each body:
 
 - random: DecLoco parameter vectors uniform in (-1, 1) (the first generations, which flail);
 - trained: a shipped model's parameters plus N(0, 0.02) on each (a search near convergence:
@@ -33,17 +36,25 @@ from decloco.controllers.params_file import read_params
 from decloco.simulation import SimulationConfig
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
-LADDER = [("rk4", 1), ("implicitfast", 1), ("implicitfast", 2.125), ("implicitfast", 4.25)]  # (integrator, ms)
+FEW = {"iterations": 5, "ls_iterations": 5}  # MuJoCo Playground's locomotion solves with a handful
+LADDER = [  # (integrator, ms, other SimulationConfig settings)
+    ("rk4", 1, {}), ("implicitfast", 1, {}), ("implicitfast", 2.125, {}), ("implicitfast", 4.25, {}),
+    ("implicitfast", 1, FEW), ("implicitfast", 1, {"cone": "elliptic"}), ("implicitfast", 1, {"collisions": "floor"}),
+    ("implicitfast", 1, {**FEW, "collisions": "floor"}), ("implicitfast", 2.125, {**FEW, "collisions": "floor"}),
+]
 CONTROL_PERIOD_MS = 17
 
 
-def settings(seconds: float) -> list[SimulationConfig]:
+def settings(seconds: float, rungs: str = "") -> list[SimulationConfig]:
+    """The ladder's settings for episodes of ``seconds`` (``rungs``: their numbers, "0,4,6"; empty: all)."""
+    chosen = [int(rung) for rung in rungs.split(",")] if rungs else range(len(LADDER))
     out = []
-    for integrator, ms in LADDER:
+    for index in chosen:
+        integrator, ms, other = LADDER[index]
         steps = CONTROL_PERIOD_MS / ms
         assert steps == int(steps), f"{ms} ms does not divide the control period"
         out.append(replace(SimulationConfig(seconds=seconds), integrator=integrator, timestep=ms / 1000,
-                           control_period=int(steps)))
+                           control_period=int(steps), **other))
     return out
 
 
@@ -62,9 +73,10 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=2.0)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--rungs", default="", help="the ladder's rungs to time, by number (0 first: RK4); default all")
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
-    ladder = settings(args.seconds)
+    ladder = settings(args.seconds, args.rungs)
     rows = []
     for body in body_set(args.bodies):
         body_name = body.name

@@ -1,4 +1,5 @@
-"""[simulation] integrator and timestep: a choice of physics, RK4 at 1 ms staying the default."""
+"""[simulation] integrator, timestep and the solver's settings: a choice of physics, RK4 at 1 ms
+with MuJoCo's solver defaults staying the default."""
 
 from __future__ import annotations
 
@@ -39,6 +40,67 @@ def test_another_integrator_and_timestep_are_other_physics():
     assert np.all(np.isfinite(coarse)) and not np.array_equal(coarse, implicit)
 
 
+def test_the_solver_settings_reach_the_model_and_the_defaults_compile_the_papers_model():
+    body = standard_body("spider")
+    paper = build_model(body, **SimulationConfig().model_options()).model
+    plain = build_model(body).model
+    assert (paper.opt.iterations, paper.opt.ls_iterations, paper.opt.cone) == (100, 50, mujoco.mjtCone.mjCONE_PYRAMIDAL)
+    assert _model_bytes(paper) == _model_bytes(plain)  # the defaults are no setting at all: the cache keeps hitting
+    cheap = SimulationConfig(iterations=4, ls_iterations=8, cone="elliptic", collisions="floor")
+    model = build_model(body, **cheap.model_options()).model
+    assert (model.opt.iterations, model.opt.ls_iterations, model.opt.cone) == (4, 8, mujoco.mjtCone.mjCONE_ELLIPTIC)
+    floor = model.geom("floor").id
+    robot = [geom for geom in range(model.ngeom) if geom != floor]
+    assert model.geom_conaffinity[floor] == 1 and not model.geom_conaffinity[robot].any()
+    assert model.geom_contype[robot].all() and paper.geom_conaffinity[robot].all()
+    assert cheap.physics == "rk4, 1 ms, 4 iterations, 8 line-search iterations, elliptic cone, floor contacts only"
+    assert SimulationConfig().physics == "rk4, 1 ms"
+
+
+def _model_bytes(model: mujoco.MjModel) -> bytes:
+    buffer = np.empty(mujoco.mj_sizeModel(model), dtype=np.uint8)
+    mujoco.mj_saveModel(model, None, buffer)
+    return buffer.tobytes()
+
+
+def test_floor_contacts_only_finds_no_contact_between_modules_and_the_floor_contacts_of_the_paper():
+    """A body folded onto itself: with every contact its modules touch each other; with floor
+    contacts only those contacts are gone and the floor's remain, pair for pair."""
+    from decloco.bodies.geometry import HINGE_RANGE
+
+    body = standard_body("gecko")
+    counts = {}
+    for collisions in ("all", "floor"):
+        model = build_model(body, collisions=collisions).model
+        data = mujoco.MjData(model)
+        data.qpos[7:] = HINGE_RANGE  # every hinge at its limit: the gecko's modules fold into each other
+        mujoco.mj_forward(model, data)
+        floor = model.geom("floor").id
+        pairs = {tuple(sorted((int(c.geom1), int(c.geom2)))) for c in data.contact[:data.ncon]}
+        counts[collisions] = ({pair for pair in pairs if floor in pair}, {pair for pair in pairs if floor not in pair})
+    assert counts["all"][1] and not counts["floor"][1]
+    assert counts["floor"][0] == counts["all"][0]
+
+
+def test_fewer_solver_iterations_are_other_physics_and_cost_fewer_iterations():
+    controller = make_controller("decloco")
+    params = random_params(controller, 2, 4)
+    results, iterations = {}, {}
+    for count in (100, 2):
+        simulation = SimulationConfig(seconds=0.5, integrator="implicitfast", iterations=count)
+        robot = build_model(standard_body("gecko"), **simulation.model_options())
+        with make_engine([robot], simulation, 1) as engine:
+            results[count] = evaluate(engine, controller, params).bodies["gecko"]["displacement_x"]
+        data = mujoco.MjData(robot.model)
+        iterations[count] = 0
+        for step in range(500):  # servos flipping between their limits every 17 ms, as a flailing controller's do
+            data.ctrl[:] = 1.0 if (step // 17) % 2 else -1.0
+            mujoco.mj_step(robot.model, data)
+            iterations[count] = max(iterations[count], int(data.solver_niter[0]))
+    assert np.all(np.isfinite(results[2])) and not np.array_equal(results[2], results[100])
+    assert iterations[2] <= 2 < iterations[100]
+
+
 def test_an_engine_refuses_models_compiled_for_another_timestep():
     robot = build_model(standard_body("spider"), timestep=0.002)
     with pytest.raises(ValueError, match="compiled with timestep 0.002"):
@@ -49,6 +111,10 @@ def test_an_engine_refuses_models_compiled_for_another_timestep():
     ({"integrator": "leapfrog"}, "unknown integrator 'leapfrog'"),
     ({"timestep": 0.0}, "[simulation] timestep must be positive"),
     ({"timestep": 0.5}, "[simulation] timestep must be at most 0.01"),
+    ({"iterations": 0}, "[simulation] iterations must be at least 1"),
+    ({"ls_iterations": 0}, "[simulation] ls_iterations must be at least 1"),
+    ({"cone": "round"}, "[simulation] cone: unknown cone setting 'round' (known: pyramidal, elliptic)"),
+    ({"collisions": "none"}, "[simulation] collisions: unknown collisions setting 'none' (known: all, floor)"),
 ])
 def test_bad_physics_settings_are_refused(tmp_path, section, message):
     path = tmp_path / "c.toml"
@@ -139,6 +205,9 @@ def test_presets_judge_on_rk4_and_an_old_run_without_a_judge_keeps_its_own_physi
     ({"timestep": 0.5}, "[judge] timestep must be at most 0.01"),
     ({"timestep": 0.0025}, "[judge] timestep 0.0025 s does not divide the control period of 17 ms"),
     ({"timestep": 0.0004}, "[judge] timestep 0.0004 s does not divide the control period of 17 ms"),
+    ({"iterations": -1}, "[judge] iterations must be at least 0"),
+    ({"collisions": "floors"}, "[judge] collisions: unknown collisions setting 'floors' (known: all, floor, or \"\" "
+                               "for the training's own)"),
 ])
 def test_bad_judge_settings_are_refused(tmp_path, section, message):
     path = tmp_path / "c.toml"
@@ -162,3 +231,29 @@ def test_the_judge_keeps_the_control_period_in_seconds(tmp_path, timestep, perio
     assert (judged.control_period, judged.timestep, judged.integrator) == (steps, judge, "rk4")
     assert judged.control_period * judged.timestep == pytest.approx(period * timestep, rel=1e-12)
     assert judged.num_controls == config.simulation.num_controls and judged.seconds == 1.0
+
+
+def test_the_judge_restores_each_solver_setting_it_names_and_keeps_the_rest(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('[simulation]\niterations = 3\nls_iterations = 5\ncollisions = "floor"\ncone = "elliptic"\n'
+                    '[judge]\niterations = 100\ncollisions = "all"\n')
+    config = load_config(preset="smoke", config_file=path)
+    judged = config.judge_simulation
+    assert (judged.iterations, judged.collisions) == (100, "all")  # named: the judge's
+    assert (judged.ls_iterations, judged.cone) == (5, "elliptic")  # 0 / "": the training's own
+    assert config.simulation.physics == "rk4, 1 ms, 3 iterations, 5 line-search iterations, elliptic cone, floor contacts only"
+    assert judged.physics == "rk4, 1 ms, 5 line-search iterations, elliptic cone"
+
+
+def test_the_judge_can_name_every_physics_setting_and_the_papers_physics_resets_them_all():
+    from dataclasses import fields
+
+    from decloco.evolution.config import JudgeConfig
+    from decloco.simulation.engine import PHYSICS
+
+    assert {field.name for field in fields(JudgeConfig)} == {*PHYSICS, "backend"}
+    cheap = SimulationConfig(seconds=2.0, integrator="implicitfast", timestep=0.002125, control_period=8,
+                             iterations=3, ls_iterations=4, cone="elliptic", collisions="floor", perturbation=1e-4)
+    paper = cheap.paper_physics()
+    assert all(getattr(paper, name) == getattr(SimulationConfig(), name) for name in PHYSICS)
+    assert (paper.control_period, paper.seconds, paper.perturbation) == (17, 2.0, 1e-4)  # the same episodes otherwise

@@ -554,3 +554,34 @@ def test_an_evaluations_cache_key_is_the_same_in_every_process():
     keys = {subprocess.run([sys.executable, "-c", script, mode], capture_output=True, text=True, check=True).stdout
             for mode in ("plain", "torch", "plain")}
     assert len(keys) == 1
+
+
+def test_a_setting_added_to_the_physics_keeps_every_key_at_its_default_and_is_another_evaluation_away(monkeypatch):
+    """The committed cache's keys do not move when a knob is added: the defaults of settings
+    newer than the format are left out of the key, and the same evaluation keys as it always did."""
+    from dataclasses import dataclass, replace
+
+    from decloco.controllers import make_controller, random_params
+    from decloco.fitness import FitnessConfig
+    from decloco.reporting import episode_cache
+    from decloco.simulation import SimulationConfig
+
+    monkeypatch.setattr(episode_cache, "arithmetic", lambda: {"mujoco": "4.0.1", "libm": "glibc 2.36 fma"})
+    controller = make_controller("mlp4")
+    params = random_params(controller, 1, 0)
+
+    def key(simulation, fitness=FitnessConfig()):
+        return episode_cache.EpisodeCache.key(controller, params, simulation, fitness, repeats=2, noise=None,
+                                              perturb=1e-4, seed=0)
+
+    assert key(SimulationConfig()) == "d5623414578da92a822f77c5"  # what this evaluation's key has been since FORMAT 3
+    assert key(SimulationConfig(iterations=100, collisions="all")) == key(SimulationConfig())
+    assert len({key(SimulationConfig()), key(SimulationConfig(iterations=10)), key(SimulationConfig(cone="elliptic")),
+                key(SimulationConfig(collisions="floor")), key(SimulationConfig(seconds=5.0))}) == 5
+
+    @dataclass(frozen=True)
+    class Wider(FitnessConfig):
+        heading_weight: float = 0.0
+
+    assert key(SimulationConfig(), Wider()) == key(SimulationConfig())
+    assert key(SimulationConfig(), replace(Wider(), heading_weight=0.5)) != key(SimulationConfig())

@@ -341,8 +341,6 @@ def physics_ladder(body, settings, controller: Controller, params: np.ndarray, *
 
 
 def rk4_like(config: SimulationConfig) -> SimulationConfig:
-    """``config`` on the paper's physics: RK4 at 1 ms, the same control period in seconds."""
-    from dataclasses import replace
-
-    return replace(config, integrator="rk4", timestep=0.001,
-                   control_period=round(config.control_seconds / 0.001))
+    """``config`` on the paper's physics: RK4 at 1 ms with MuJoCo's solver and every contact, the
+    same control period in seconds (``SimulationConfig.paper_physics``)."""
+    return config.paper_physics()

@@ -56,17 +56,35 @@ class RobotModel:
 
 INTEGRATORS = {"rk4": mujoco.mjtIntegrator.mjINT_RK4, "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
                "euler": mujoco.mjtIntegrator.mjINT_EULER}
+CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
+# Which contacts MuJoCo looks for: "all" (the paper's: every pair of geoms not in one body or a
+# parent and its child) or "floor" (only module-floor contacts; a body's modules pass through
+# each other, a cheaper search physics that the judge does not use).
+COLLISIONS = ("all", "floor")
+SOLVER_ITERATIONS, LINE_SEARCH_ITERATIONS = 100, 50  # MuJoCo's defaults (mjOption.iterations, ls_iterations)
 
 
-def build_spec(body: Body, *, torque_limited: bool = True, integrator: str = "rk4",
-               timestep: float = TIMESTEP) -> mujoco.MjSpec:
+def build_spec(body: Body, *, torque_limited: bool = True, integrator: str = "rk4", timestep: float = TIMESTEP,
+               iterations: int = SOLVER_ITERATIONS, ls_iterations: int = LINE_SEARCH_ITERATIONS,
+               cone: str = "pyramidal", collisions: str = "all") -> mujoco.MjSpec:
     """The MjSpec of ``body`` on a flat floor, resting with its lowest point on the ground.
 
     integrator, timestep: RK4 at 1 ms is the paper's (Revolve2's); another choice is other
-    physics, not a faster version of the same (docs/model.md)."""
+    physics, not a faster version of the same (docs/model.md). iterations, ls_iterations: the
+    constraint solver's and its line search's most iterations per step; cone: the friction cone;
+    collisions: ``COLLISIONS``. Their defaults are MuJoCo's, the paper's physics."""
     spec = _unplaced_spec(body, torque_limited=torque_limited)
     spec.option.integrator = INTEGRATORS[integrator]
     spec.option.timestep = timestep
+    spec.option.iterations = iterations
+    spec.option.ls_iterations = ls_iterations
+    spec.option.cone = CONES[cone]
+    if collisions == "floor":  # a robot geom collides with the floor (conaffinity 1), not with another robot geom
+        for geom in spec.geoms:
+            if geom.name != "floor":
+                geom.conaffinity = 0
+    elif collisions != "all":
+        raise ValueError(f"collisions must be one of {', '.join(COLLISIONS)}, got {collisions!r}")
     probe = spec.compile()
     data = mujoco.MjData(probe)
     mujoco.mj_forward(probe, data)
@@ -74,10 +92,10 @@ def build_spec(body: Body, *, torque_limited: bool = True, integrator: str = "rk
     return spec
 
 
-def build_model(body: Body, *, torque_limited: bool = True, integrator: str = "rk4",
-                timestep: float = TIMESTEP) -> RobotModel:
-    """Compile ``body`` (see ``build_spec``)."""
-    spec = build_spec(body, torque_limited=torque_limited, integrator=integrator, timestep=timestep)
+def build_model(body: Body, *, torque_limited: bool = True, **physics) -> RobotModel:
+    """Compile ``body``; ``physics``: ``build_spec``'s integrator, timestep, iterations,
+    ls_iterations, cone and collisions."""
+    spec = build_spec(body, torque_limited=torque_limited, **physics)
     return RobotModel(body=body, model=spec.compile(), torque_limited=torque_limited)
 
 

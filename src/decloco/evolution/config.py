@@ -15,9 +15,10 @@ Sections::
     [fitness]     -> decloco.fitness.FitnessConfig(**section)
     [optimizer]   radius_init, max_speed, center_learning_rate, momentum,
                   stdev_learning_rate, ranking, symmetric, init_low, init_high, algorithm
-    [judge]       integrator, timestep, backend: the physics that measures the centre and
-                  selects best.json, and that evaluation and reports use for the run's models
-                  (empty / 0: the training's own). Search may use cheaper physics; RK4 judges.
+    [judge]       integrator, timestep, backend, iterations, ls_iterations, cone, collisions: the
+                  physics that measures the centre and selects best.json, and that evaluation
+                  and reports use for the run's models (each empty / 0: the training's own).
+                  Search may use cheaper physics; RK4 judges.
     [adapt]       source, space, start: a search that starts from a trained controller
                   (``decloco adapt``, docs/adaptation.md) rather than from ``[optimizer]``'s
                   initial bounds; absent (and left out of config.toml) for a search from scratch.
@@ -37,7 +38,7 @@ import numpy as np
 
 from decloco.bodies import Body, body_set, standard_names
 from decloco.bodies.sets import GENERATED_BODY, KEYWORDS as SET_KEYWORDS
-from decloco.bodies.mjcf import INTEGRATORS
+from decloco.bodies.mjcf import COLLISIONS, CONES, INTEGRATORS
 from decloco.controllers import Controller, controller_kind, controller_names, make_controller
 from decloco.controllers.adaptation import SPACES, SearchSpace, search_space
 from decloco.errors import UserError
@@ -103,11 +104,16 @@ class OptimizerConfig:
 class JudgeConfig:
     """The physics that judges a run's models (the centre checks, the final selection of
     best.json, and ``evaluate`` and ``report`` of them), where it differs from the physics the
-    search trains on. Empty integrator or backend and timestep 0 keep the training's own."""
+    search trains on. Each field is the ``SimulationConfig`` setting of that name; empty or 0
+    keeps the training's own."""
 
     integrator: str = ""
     timestep: float = 0.0
     backend: str = ""
+    iterations: int = 0
+    ls_iterations: int = 0
+    cone: str = ""
+    collisions: str = ""
 
 
 def judge_control_period(simulation: SimulationConfig, timestep: float) -> int:
@@ -157,10 +163,9 @@ class Config:
         The control period stays the training's in seconds (what the controller sees does not
         change): with another timestep it is that many more or fewer of the judge's steps."""
         judge, simulation = self.judge, self.simulation
-        timestep = judge.timestep or simulation.timestep
-        return replace(simulation, integrator=judge.integrator or simulation.integrator, timestep=timestep,
-                       control_period=judge_control_period(simulation, timestep),
-                       backend=judge.backend or simulation.backend)
+        own = {name: value for name, value in asdict(judge).items() if value}
+        return replace(simulation, **own,
+                       control_period=judge_control_period(simulation, judge.timestep or simulation.timestep))
 
     def as_dict(self) -> dict[str, dict[str, Any]]:
         result = {name: asdict(getattr(self, name)) for name in SECTIONS}
@@ -202,6 +207,8 @@ _COUNTS = {
     ("run", "checkpoint_every"): 1, ("run", "read_best_at"): 1, ("run", "center_every"): 0, ("run", "bodies_per_generation"): 0,
     ("run", "candidates"): 1, ("run", "select_repeats"): 1,
     ("simulation", "control_period"): 1, ("fitness", "movement_warmup"): 0, ("fitness", "repeats"): 1,
+    ("simulation", "iterations"): 1, ("simulation", "ls_iterations"): 1, ("judge", "iterations"): 0,
+    ("judge", "ls_iterations"): 0,
 }
 # ... and the most (see decloco.limits): beyond these a run cannot finish, or runs out of memory.
 _MOST = {
@@ -354,6 +361,11 @@ def config_from_dict(data: dict, *, source: str = "config", resolve_bodies: bool
     if config.simulation.perturbation > MAX_PERTURBATION:
         raise UserError(f"[simulation] perturbation must be at most {MAX_PERTURBATION} rad (a micro-perturbation), "
                         f"got {config.simulation.perturbation!r}")
+    for section, physics, empty in (("simulation", config.simulation, ""), ("judge", config.judge, ', or "" for the training\'s own')):
+        for key, known in (("cone", CONES), ("collisions", COLLISIONS)):
+            value = getattr(physics, key)
+            if (value or section == "simulation") and value not in known:
+                raise UserError(f"[{section}] {key}: unknown {key} setting {value!r} (known: {', '.join(known)}{empty})")
     judge = config.judge
     if judge.integrator and judge.integrator not in INTEGRATORS:
         raise UserError(f"[judge] integrator: unknown integrator {judge.integrator!r} "

@@ -56,6 +56,24 @@ from decloco.simulation import SimulationConfig
 
 FORMAT = 3  # 3: keyed by what an evaluation is, checked by re-simulating one episode (no source digest)
 
+# The settings every key of FORMAT 3 holds, whatever their value. A setting added since enters a
+# key only away from its default: a new knob (a solver option, a fitness term) keeps every cached
+# evaluation that leaves it alone, and one that sets it is another evaluation.
+KEYED_ALWAYS = {
+    "simulation": ("seconds", "control_period", "torque_limited", "perturbation", "integrator", "timestep",
+                   "backend", "warp_device"),
+    "fitness": ("distance_weight", "movement_weight", "asymmetry_weight", "distance", "aggregate",
+                "movement_warmup", "repeats"),
+}
+
+
+def settings(section: str, config) -> dict:
+    """``config`` (a SimulationConfig or FitnessConfig) as its key holds it: the settings of
+    ``KEYED_ALWAYS[section]``, and any other only where it differs from its default."""
+    defaults = type(config)()
+    return {name: value for name, value in asdict(config).items()
+            if name in KEYED_ALWAYS[section] or value != getattr(defaults, name)}
+
 
 @functools.lru_cache(maxsize=None)
 def arithmetic() -> dict:
@@ -107,7 +125,8 @@ class EpisodeCache:
             "format": FORMAT, **arithmetic(),
             "controller": controller.name, **controller.sizes(),
             "params": hashlib.sha256(np.ascontiguousarray(params, np.float64).tobytes()).hexdigest(),
-            "shape": list(params.shape), "simulation": asdict(simulation), "fitness": asdict(fitness),
+            "shape": list(params.shape), "simulation": settings("simulation", simulation),
+            "fitness": settings("fitness", fitness),
             "repeats": repeats, "noise": noise, "perturb": perturb, "seed": seed,
         }, sort_keys=True)
         return hashlib.sha256(description.encode()).hexdigest()[:24]

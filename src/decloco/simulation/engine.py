@@ -24,7 +24,7 @@ import os
 import threading
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor, wait
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import mujoco
@@ -33,7 +33,8 @@ from mujoco import rollout
 
 from decloco.bodies.geometry import HINGE_RANGE
 from decloco.bodies.layout import hinge_layout
-from decloco.bodies.mjcf import CORE_SENSOR_SIZE, HINGE_SENSOR_SIZE, TIMESTEP, RobotModel
+from decloco.bodies.mjcf import (CORE_SENSOR_SIZE, HINGE_SENSOR_SIZE, LINE_SEARCH_ITERATIONS, SOLVER_ITERATIONS,
+                                 TIMESTEP, RobotModel)
 from decloco.controllers.networks import STATE_SIZE, Controller, Observation
 
 WARP_DEVICES = ("cuda", "cpu")  # MuJoCo Warp's devices: the first GPU, or its CPU device for tests
@@ -41,13 +42,20 @@ FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 CTRL = mujoco.mjtState.mjSTATE_CTRL.value
 
 
+# The settings that make the physics (SimulationConfig's fields of those names): the judge may
+# name each (evolution.config.JudgeConfig), and ``paper_physics`` resets them all.
+PHYSICS = ("integrator", "timestep", "iterations", "ls_iterations", "cone", "collisions")
+
+
 @dataclass(frozen=True)
 class SimulationConfig:
     """Episode length and control period (docs/model.md), the servo torque limit
     switch, the σ (rad) of training's micro-perturbed episodes (0: the paper's deterministic
     episodes; ``simulation.perturbation``; the engine itself takes the draws as target noise),
-    and the physics: integrator and timestep (RK4 at 1 ms, the paper's). control_period counts
-    physics steps."""
+    and the physics: integrator and timestep (RK4 at 1 ms, the paper's), the constraint
+    solver's iterations and line-search iterations, the friction cone and which contacts are
+    looked for (MuJoCo's defaults, the paper's; cheaper ones are search physics, benchmarks/RESULTS.md
+    section 9). control_period counts physics steps."""
 
     seconds: float = 6.0
     control_period: int = 17
@@ -57,6 +65,10 @@ class SimulationConfig:
     timestep: float = TIMESTEP
     backend: str = "mujoco"  # mujoco (the C engine) | warp (MuJoCo Warp; simulation.factory)
     warp_device: str = "cuda"  # with backend warp: cuda (the first GPU) | cpu (Warp's CPU device)
+    iterations: int = SOLVER_ITERATIONS
+    ls_iterations: int = LINE_SEARCH_ITERATIONS
+    cone: str = "pyramidal"  # pyramidal | elliptic (bodies.mjcf.CONES)
+    collisions: str = "all"  # all | floor: only module-floor contacts (bodies.mjcf.COLLISIONS)
 
     @property
     def steps(self) -> int:
@@ -65,17 +77,36 @@ class SimulationConfig:
 
     def model_options(self) -> dict:
         """What ``build_model`` needs to compile a body for these episodes."""
-        return {"torque_limited": self.torque_limited, "integrator": self.integrator, "timestep": self.timestep}
+        return {"torque_limited": self.torque_limited, "integrator": self.integrator, "timestep": self.timestep,
+                "iterations": self.iterations, "ls_iterations": self.ls_iterations, "cone": self.cone,
+                "collisions": self.collisions}
 
     @property
     def physics(self) -> str:
-        """The physics in words, as every reported number names it: "rk4, 1 ms" (", warp" on Warp)."""
-        return f"{self.integrator}, {self.timestep * 1000:g} ms" + (", warp" if self.backend == "warp" else "")
+        """The physics in words, as every reported number names it: "rk4, 1 ms" (", warp" on Warp),
+        with each solver setting that is not MuJoCo's default ("implicitfast, 1 ms, 10 iterations")."""
+        words = [self.integrator, f"{self.timestep * 1000:g} ms"]
+        if self.iterations != SOLVER_ITERATIONS:
+            words.append(f"{self.iterations} iterations")
+        if self.ls_iterations != LINE_SEARCH_ITERATIONS:
+            words.append(f"{self.ls_iterations} line-search iterations")
+        if self.cone != "pyramidal":
+            words.append(f"{self.cone} cone")
+        if self.collisions != "all":
+            words.append(f"{self.collisions} contacts only")
+        return ", ".join(words + (["warp"] if self.backend == "warp" else []))
 
     @property
     def control_seconds(self) -> float:
         """The real time between two control steps (s): control_period physics steps of timestep."""
         return self.control_period * self.timestep
+
+    def paper_physics(self) -> SimulationConfig:
+        """These episodes on the paper's physics (every ``PHYSICS`` setting at its default: RK4 at
+        1 ms, MuJoCo's solver, every contact), with the same control period in seconds."""
+        paper = SimulationConfig()
+        return replace(self, **{name: getattr(paper, name) for name in PHYSICS},
+                       control_period=round(self.control_seconds / paper.timestep))
 
     @property
     def num_controls(self) -> int:
