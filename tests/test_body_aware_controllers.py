@@ -298,6 +298,92 @@ def test_global_inputs_are_poses_in_the_heading_frame_and_the_cores_motion():
         assert got[0, j] == pytest.approx(np.clip(expected, -HINGE_RANGE, HINGE_RANGE), abs=1e-9)
 
 
+def test_urma_describes_each_hinge_in_the_cores_frame_over_the_bodys_size():
+    """One hinge on each side face of the core: the hinge farthest from the core reads |p|/ρ = 1;
+    the same tree read at another size reads the same descriptions; each axis is the joint axis
+    turned into the core's frame (a hinge on the left face: its y axis turned 90° about z)."""
+    from decloco.controllers.urma import body_size, description
+
+    layout = layout_of({"type": "core", "children": {
+        "left": {"type": "hinge", "children": {"attachment": {"type": "brick"}}},
+        "front": {"type": "hinge", "children": {"attachment": {"type": "hinge"}}}}})
+    d = description(layout)
+    distances = np.linalg.norm(layout.position, axis=1)
+    assert body_size(layout) == pytest.approx(distances.max()) and d[:, :3].max() <= 1.0 + 1e-12
+    np.testing.assert_allclose(np.linalg.norm(d[:, :3], axis=1), distances / distances.max(), atol=1e-12)
+    np.testing.assert_allclose(d[:, 3:], layout.axis, atol=0)
+    front, left = int(np.argmax(layout.position[:, 0])), int(np.argmax(layout.position[:, 1]))
+    np.testing.assert_allclose(np.abs(d[left, 3:]), [1.0, 0.0, 0.0], atol=1e-12)  # the y axis turned 90° about z
+    np.testing.assert_allclose(np.abs(d[front, 3:]), [0.0, 1.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(d[front, 1:3], 0.0, atol=1e-12)  # straight ahead of the core
+    assert d[front, 0] == pytest.approx(1.0)  # the outer front hinge is the farthest
+    scaled = dataclasses.replace(layout, position=layout.position * 2.5)
+    np.testing.assert_allclose(description(scaled), d, atol=1e-12)
+
+
+def test_urma_reads_the_cores_state_in_the_cores_own_frame():
+    """Gravity and the linear velocity turned into the core's frame, by scipy's rotation as the
+    reference: a core pitched nose-down by 90° feels gravity along its own +x; one turned by ψ about
+    z moving along the world's +x moves along its own (cos ψ, -sin ψ); the angular velocity is
+    the free joint's, already in the core's frame."""
+    from scipy.spatial.transform import Rotation
+
+    from decloco.controllers.urma import body_frame
+
+    rng = np.random.default_rng(2)
+    quaternions = Rotation.random(5, random_state=3).as_quat()  # [x, y, z, w]
+    core = np.concatenate([rng.uniform(-1, 1, (5, 3)), quaternions], axis=1)
+    velocity = rng.uniform(-1, 1, (5, 6))
+    got = body_frame(core, velocity)
+    inverse = Rotation.from_quat(quaternions).inv()
+    np.testing.assert_allclose(got[:, 0:3], inverse.apply(velocity[:, :3]), atol=1e-12)
+    np.testing.assert_allclose(got[:, 3:6], velocity[:, 3:], atol=0)
+    np.testing.assert_allclose(got[:, 6:9], inverse.apply(np.array([0.0, 0.0, -1.0])), atol=1e-12)
+    pitched = np.array([[0, 0, 0, *Rotation.from_euler("y", 90, degrees=True).as_quat()]])
+    np.testing.assert_allclose(body_frame(pitched, np.zeros((1, 6)))[0, 6:], [1.0, 0.0, 0.0], atol=1e-12)
+    psi = 0.8
+    turned = np.array([[0, 0, 0, 0, 0, np.sin(psi / 2), np.cos(psi / 2)]])
+    moving = np.array([[1.0, 0, 0, 0, 0, 0]])
+    np.testing.assert_allclose(body_frame(turned, moving)[0, :3], [np.cos(psi), -np.sin(psi), 0.0], atol=1e-12)
+
+
+def test_urma_targets_equal_a_hand_computation():
+    from scipy.spatial.transform import Rotation
+
+    from decloco.controllers.urma import body_size, description
+
+    layout = hinge_layout(build_model(standard_body("gecko")))
+    controller = make_controller("urma")
+    assert controller.num_params == 35 + 54 + 1 + 48 + 96 + 96 == 330
+    params = np.random.default_rng(11).uniform(-0.5, 0.5, (2, controller.num_params))
+    seen = observation(2, 6, seed=8)
+    seen.core[:, 3:] = Rotation.random(2, random_state=1).as_quat()
+    seen.hinges[..., 3:] /= np.linalg.norm(seen.hinges[..., 3:], axis=-1, keepdims=True)  # unit, as scipy reads them
+    t = 3
+    prepared, state = controller.prepare(params, layout, 10)
+    got, after = controller.targets(prepared, state, seen, t)
+    assert after == {}
+    d, rho = description(layout), body_size(layout)
+    for e in range(2):
+        p = params[e]
+        w, u, b = p[:35], p[35:89].reshape(6, 9), p[89]
+        amp, omega, phase = p[90:106], p[106:122], p[122:138]
+        k, m = p[138:234].reshape(16, 6), p[234:330].reshape(16, 6)
+        core = Rotation.from_quat(seen.core[e, 3:])
+        g = np.concatenate([core.inv().apply(seen.core_velocity[e, :3]), seen.core_velocity[e, 3:],
+                            core.inv().apply([0.0, 0.0, -1.0])])
+        psi = np.arctan2(*core.apply([1.0, 0.0, 0.0])[[1, 0]])  # the heading: the core's x axis in the plane
+        heading = Rotation.from_euler("z", psi)
+        local = np.concatenate([heading.inv().apply(seen.hinges[e, :, :3] - seen.core[e, :3]) / rho,
+                                (heading.inv() * Rotation.from_quat(seen.hinges[e, :, 3:])).as_quat(canonical=False)],
+                               axis=1)
+        for j, row in enumerate(layout.neighbours(4)):
+            fourier = sum(amp[i] * (1 + m[i] @ d[j]) * np.sin(omega[i] * t + phase[i] + k[i] @ d[j]) for i in range(16))
+            x = np.concatenate([local[j]] + [local[n] for n in row])
+            expected = w @ x + d[j] @ u @ g + b + fourier
+            assert got[e, j] == pytest.approx(np.clip(expected, -HINGE_RANGE, HINGE_RANGE), abs=1e-9)
+
+
 # --- the registry is the one place a kind is added --------------------------------------------------
 
 

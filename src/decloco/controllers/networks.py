@@ -267,8 +267,10 @@ class WaveSCN(SCN):
     def travelling(self, parts: dict[str, np.ndarray], place: np.ndarray, amplitude: np.ndarray,
                    num_controls: int) -> np.ndarray:
         """(E x num_controls x H) Σ_i amplitude_ij sin(ω_i t + φ_i + k_i·p_j): the travelling
-        sinusoids with per-hinge amplitudes (E x S x H), at every control step t."""
-        shift = portable.contract("esk,hk->esh", parts["wave"].reshape(-1, self.sinusoids, 3), place)  # (E, S, H)
+        sinusoids with per-hinge amplitudes (E x S x H), at every control step t. ``place``: (H x D)
+        what each hinge's phase reads (its rest position, D = 3, or another description of it)."""
+        shift = portable.contract("esk,hk->esh", parts["wave"].reshape(-1, self.sinusoids, place.shape[1]),
+                                  place)  # (E, S, H)
         t = np.arange(num_controls, dtype=np.float64)[None, :, None]
         fourier = np.zeros((len(shift), num_controls, len(place)))
         for i in range(self.sinusoids):  # one sinusoid at a time: (E x T x H), never (E x T x S x H)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 from decloco.controllers.networks import CPG, MLP4, SCN, Controller, CPGExact, GlobalSCN, WaveSCN
 from decloco.controllers.steer import SteerSCN
+from decloco.controllers.urma import UrmaWave
 from decloco.errors import UserError
 
 
@@ -64,6 +65,8 @@ CONTROLLERS: dict[str, ControllerKind] = {
         ControllerKind("wave", "#E69F00", WaveSCN, adds="a travelling wave: phase and amplitude from rest position"),
         ControllerKind("steer", "#56B4E9", SteerSCN, adds="the wave, its amplitude tilted across the body by the heading"),
         ControllerKind("global", "#000000", GlobalSCN, adds="poses in the heading frame, the core's velocity and heading"),
+        ControllerKind("urma", "#332288", UrmaWave,
+                       adds="the wave on URMA's hinge descriptions (core frame, over the body's size), the core's body-frame state"),
     )
 }
 
