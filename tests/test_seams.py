@@ -157,6 +157,36 @@ def test_training_on_a_pool_draws_bodies_per_generation_logs_them_and_resumes_ex
     assert code == 1 and "bodies_per_generation (3) must not exceed the 2 bodies" in err
 
 
+def test_a_pool_compiled_plan_by_plan_trains_to_the_same_bits_as_one_compiled_whole(run_cli, tmp_path, monkeypatch):
+    """A pool larger than WHOLE_POOL (bodies drawn fresh from thousands) compiles only each
+    plan's bodies: the run is the whole-pool run bit for bit, and no engine holds another body."""
+    import decloco.evolution.problem as problem_module
+    from decloco.simulation import factory
+
+    config = tmp_path / "pool.toml"
+    config.write_text('[run]\nbodies = ["spider", "gecko", "babya", "snake"]\nbodies_per_generation = 2\n'
+                      'generations = 3\ncenter_every = 2\n[simulation]\nseconds = 0.3\n')
+    whole, planned = tmp_path / "whole", tmp_path / "planned"
+    assert run_cli("train", "--preset", "smoke", "--config", str(config), "--out", str(whole))[0] == 0
+    monkeypatch.setattr(problem_module, "WHOLE_POOL", 3)
+    built = []
+    make_engine = factory.make_engine
+    monkeypatch.setattr(problem_module, "make_engine",
+                        lambda robots, *args, **kwargs: built.append([r.body.name for r in robots])
+                        or make_engine(robots, *args, **kwargs))
+    assert run_cli("train", "--preset", "smoke", "--config", str(config), "--out", str(planned))[0] == 0
+    assert built and all(len(names) == 2 for names in built)  # each plan's two bodies, never the pool
+    assert len({tuple(names) for names in built}) > 1
+    for name in ("generations.csv", "best.json", "center.json"):
+        lines = (whole / name).read_text().splitlines()
+        other = (planned / name).read_text().splitlines()
+        if name == "generations.csv":
+            wall = lines[0].split(",").index("wall_seconds")
+            lines, other = ([",".join(v for i, v in enumerate(line.split(",")) if i != wall) for line in text]
+                            for text in (lines, other))
+        assert lines == other, name
+
+
 def test_a_large_pool_is_named_by_its_sets_when_training_starts(run_cli, tmp_path):
     config = tmp_path / "pool.toml"
     config.write_text('[run]\nbodies = ["generated:12:1", "gecko"]\nbodies_per_generation = 2\ngenerations = 1\n'

@@ -7,8 +7,11 @@ hands it the plan before each generation; with Ray actors, EvoTorch's sync hooks
 the batch is split, so all actors evaluate on the same bodies.
 
 ``_evaluate_batch`` hands the whole batch (or, with Ray actors, the actor's slice) to ONE
-engine, built once per process for the whole pool, which simulates every (solution, body)
-episode of the plan together. Besides the fitness, every per-body term of every solution goes
+engine, which simulates every (solution, body) episode of the plan together. A pool of up to
+``WHOLE_POOL`` bodies is compiled once per process, whole; a larger one (bodies drawn fresh
+from thousands, ``[run] bodies_per_generation``) only as each plan names its bodies, the last
+few plans' models kept. An episode does not depend on the other bodies of its engine, so either
+way gives the same bits. Besides the fitness, every per-body term of every solution goes
 back as EvoTorch evaluation data, so the terms reach the main process whether the batch was
 evaluated here or by actors.
 
@@ -39,6 +42,8 @@ from decloco.simulation import EpisodeEngine, SimulationConfig, default_threads,
 from decloco.simulation.perturbation import episode_perturbations
 
 EVAL_DATA_TERMS = ("fitness", "distance", "movement", "asymmetry", "displacement_x", "diverged")
+WHOLE_POOL = 64  # bodies: a pool up to this size is compiled whole; a larger one plan by plan
+KEPT_PLANS = 4  # a large pool keeps the compiled models of this many plans' worth of bodies
 
 
 @dataclass(frozen=True)
@@ -72,6 +77,8 @@ class LocomotionProblem(Problem):
         self.fitness_config = fitness
         self.threads = int(threads)
         self._engine: EpisodeEngine | None = None
+        self._engine_bodies: tuple[str, ...] | None = None  # the bodies the engine was built for (None: the pool)
+        self._robots: dict = {}  # a large pool's compiled models by body name, the most recent last
         super().__init__(
             "max",
             solution_length=controller.num_params if space is None else space.size,
@@ -94,7 +101,7 @@ class LocomotionProblem(Problem):
     @property
     def _nonserialized_attribs(self) -> list[str]:
         # The engine (MuJoCo models, thread pool) is built where the problem evaluates, not shipped.
-        return [*super()._nonserialized_attribs, "_engine"]
+        return [*super()._nonserialized_attribs, "_engine", "_robots"]
 
     def set_plan(self, plan: GenerationPlan) -> None:
         """Evaluate the next batches on ``plan``'s bodies (``slots`` of the pool's names)."""
@@ -117,17 +124,47 @@ class LocomotionProblem(Problem):
         sharing = self._num_actors if self.is_remote and self._num_actors >= 2 else 1
         return max(1, default_threads() // sharing)
 
+    @property
+    def whole_pool(self) -> bool:
+        """The engine holds the whole pool (``WHOLE_POOL``), not only the plan's bodies."""
+        return len(self.bodies) <= WHOLE_POOL
+
     def engine(self) -> EpisodeEngine:
-        """This process's engine for the whole pool, built on first use and kept."""
+        """This process's engine: for the whole pool, built on first use and kept; for a pool of
+        more than ``WHOLE_POOL`` bodies, for the plan's bodies, built again when the plan changes."""
+        whole = self.whole_pool
+        wanted = None if whole else tuple(self.plan.bodies)
+        if self._engine is not None and self._engine_bodies != wanted:
+            self._engine.close()
+            self._engine = None
         if self._engine is None:
-            robots = [build_model(body, **self.simulation.model_options()) for body in self.bodies]
+            if whole:
+                robots = [build_model(body, **self.simulation.model_options()) for body in self.bodies]
+            else:
+                robots = [self._robot(name) for name in wanted]
             self._engine = make_engine(robots, self.simulation, self.engine_threads)
+            self._engine_bodies = wanted
         return self._engine
+
+    def _robot(self, name: str):
+        """A large pool's body ``name`` compiled, from the models of the last ``KEPT_PLANS`` plans."""
+        robots = getattr(self, "_robots", None)
+        if robots is None:  # a problem unpickled on a Ray actor
+            robots = self._robots = {}
+        robot = robots.pop(name, None)
+        if robot is None:
+            robot = build_model(next(body for body in self.bodies if body.name == name),
+                                **self.simulation.model_options())
+        robots[name] = robot  # the most recent last
+        while len(robots) > KEPT_PLANS * self.slots:
+            robots.pop(next(iter(robots)))
+        return robot
 
     def close(self) -> None:
         if self._engine is not None:
             self._engine.close()
             self._engine = None
+            self._engine_bodies = None
 
     def parameters(self, values: np.ndarray) -> np.ndarray:
         """(N x num_params) the controller's parameters of solutions (N x solution_length)."""

@@ -185,10 +185,11 @@ class Training:
 
     def judge_engine(self):
         """The engine of the centre checks and the selection: the training's own, or one on the
-        judge's physics ([judge]) over the measured bodies, made once."""
+        judge's physics ([judge]) over the measured bodies, made once (also on the training's
+        physics where the training's engine holds only each plan's bodies of a large pool)."""
         judge = self.config.judge_simulation
-        if judge == self.config.simulation:
-            return self.problem.engine()
+        if judge == self.config.simulation and self.problem.whole_pool:
+            return self.problem.engine()  # the whole pool's, the training's own
         if self._judge is None:
             names = set(self.measured_bodies())
             robots = [build_model(body, **judge.model_options()) for body in self.problem.bodies if body.name in names]
