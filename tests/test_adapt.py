@@ -266,6 +266,26 @@ def test_the_study_reads_each_runs_own_measures_at_its_steps(study):
     assert 0 not in [steps for steps, _ in methods["scratch"].runs[("spider", 0)].curve]
 
 
+def test_the_curves_draw_each_method_in_its_kinds_colour_adapted_solid_and_scratch_dashed(study):
+    """The study's figure: the adapted and the from-scratch search of one kind (scn0) in that
+    kind's registry colour and a shade of it, never the same colour; the legend beside the data."""
+    from matplotlib.colors import to_hex
+
+    from decloco.controllers import CONTROLLERS
+    from decloco.reporting.adaptation import adaptation_curves, read_adaptation
+    from test_plots import _legend_clear_of_every_axes
+
+    methods = read_adaptation(study)
+    assert {method.controller for method in methods.values()} == {"scn0"}
+    figure = adaptation_curves(methods)
+    lines = {line.get_label(): line for line in figure.axes[0].get_lines() if not line.get_label().startswith("_")}
+    assert set(lines) == {"adapted", "scratch"}
+    colours = {name: to_hex(line.get_color()) for name, line in lines.items()}
+    assert colours["adapted"] == CONTROLLERS["scn0"].colour.lower() and colours["scratch"] != colours["adapted"]
+    assert (lines["adapted"].get_linestyle(), lines["scratch"].get_linestyle()) == ("-", "--")
+    _legend_clear_of_every_axes(figure)
+
+
 def test_the_comparison_is_at_equal_steps_and_its_section_says_so(study):
     from decloco.reporting.adaptation import compare, read_adaptation, section
 

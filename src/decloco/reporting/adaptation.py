@@ -44,6 +44,7 @@ class AdaptedRun:
     seconds: float  # wall time of the generations
     source: str  # the [adapt] source, "" from scratch
     space: str
+    controller: str = ""  # the run's controller kind (its colour in figures)
 
 
 @dataclass
@@ -54,6 +55,11 @@ class Method:
     @property
     def adapted(self) -> bool:
         return any(run.source for run in self.runs.values())
+
+    @property
+    def controller(self) -> str:
+        """The controller kind its runs train ("" before any run finished)."""
+        return next((run.controller for run in self.runs.values()), "")
 
     def at(self, steps: int) -> dict[tuple[str, int], float]:
         """(body, seed) -> the median dx of the last point at or before ``steps``."""
@@ -111,7 +117,7 @@ def _read_run(path: Path) -> AdaptedRun | None:
     adapt = config.get("adapt", {})
     return AdaptedRun(body=body, seed=int(config["run"]["seed"]), curve=tuple(curve), final=final, steps=total,
                       seconds=float(np.sum(generations["wall_seconds"])), source=adapt.get("source", ""),
-                      space=adapt.get("space", ""))
+                      space=adapt.get("space", ""), controller=str(config["run"]["controller"]))
 
 
 def interval(values, statistic=np.median) -> tuple[float, float, float]:
@@ -239,27 +245,31 @@ def section(methods: dict[str, Method], pairs: list[tuple[str, str]], ceiling: s
     return lines
 
 
-def curves_figure(methods: dict[str, Method], path: str | Path) -> None:
-    """Median dx over bodies against physics steps, one line per method, its 95 % band shaded; the
-    last point (a star) is the selected model, the best of several candidates, the others the centre."""
-    import matplotlib
+def adaptation_curves(methods: dict[str, Method]):
+    """Median dx over bodies against physics steps, one line per method in its controller's
+    registry colour (a second method of one kind in a shade of it, ``figures.series_colours``),
+    adapted methods solid and searches from scratch dashed, each with its 95 % band shaded; the
+    last point (a star) is the selected model, the best of several candidates, the others the
+    centre. The legend sits beside the axes, outside the data."""
+    from decloco.reporting.figures import new_axes, series_colours
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figure, axes = plt.subplots(figsize=(7.5, 4.2))
-    colours = plt.get_cmap("tab10").colors  # ten distinct colours, one per method
-    for index, (name, method) in enumerate(methods.items()):
+    figure, axes = new_axes(7.5, 4.2)
+    colours = series_colours([method.controller for method in methods.values()])
+    for colour, (name, method) in zip(colours, methods.items()):
         budgets = sorted({steps for run in method.runs.values() for steps, _ in run.curve})
         points = [interval(list(method.at(budget).values())) for budget in budgets]
         x = np.array(budgets) / 1e6
-        axes.plot(x, [p[0] for p in points], marker="o", color=colours[index % 10], label=name)
-        axes.plot(x[-1:], [points[-1][0]], marker="*", markersize=14, color=colours[index % 10], linestyle="")
-        axes.fill_between(x, [p[1] for p in points], [p[2] for p in points], color=colours[index % 10], alpha=0.15)
+        style = "-" if method.adapted else "--"
+        axes.plot(x, [p[0] for p in points], marker="o", color=colour, linestyle=style, label=name)
+        axes.plot(x[-1:], [points[-1][0]], marker="*", markersize=14, color=colour, linestyle="")
+        axes.fill_between(x, [p[1] for p in points], [p[2] for p in points], color=colour, alpha=0.15)
     axes.axhline(0.5, color="0.5", linestyle=":", linewidth=1)
     axes.set_xlabel("physics steps of the search (millions); ● the centre, ★ the selected model")
     axes.set_ylabel("median dx over bodies (m, 6 s)")
     axes.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
-    figure.tight_layout()
-    figure.savefig(path, dpi=120)
-    plt.close(figure)
+    return figure
+
+
+def curves_figure(methods: dict[str, Method], path: str | Path) -> None:
+    """``adaptation_curves`` written to ``path`` (PNG)."""
+    adaptation_curves(methods).savefig(path, dpi=120)

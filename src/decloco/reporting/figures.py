@@ -37,7 +37,7 @@ SYMLOG_THRESHOLD = 1.0  # fitness terms are O(1): linear within ±1, logarithmic
 def kinetics_figure(generations: dict[str, np.ndarray], title: str) -> Figure:
     """Fig. 6: median fitness per generation; band from the worst to the best fitness seen so far;
     and where the run measured it, its search centre's perturbed fitness (not a lucky sample)."""
-    figure, axes = _figure()
+    figure, axes = new_axes()
     x = generations["generation"]
     best, worst = running_best(generations), running_worst(generations)
     axes.fill_between(x, worst, best, color=KINETICS_COLOUR, alpha=0.2, label="worst to best seen so far")
@@ -169,7 +169,7 @@ def _bars(report: Report, term: str) -> tuple[list[float], object, str]:
 def per_body_figure(report: Report, title: str) -> Figure:
     """Fig. 7a: fitness per body, error bars over the repeats (see ``_bars``)."""
     bodies = list(report.bodies.values())
-    figure, axes = _figure(width=max(6.4, 0.5 * len(bodies) + 2))
+    figure, axes = new_axes(width=max(6.4, 0.5 * len(bodies) + 2))
     heights, errors, what = _bars(report, "fitness")
     axes.bar(range(len(bodies)), heights, yerr=errors, capsize=4,
              color=[GROUP_COLOURS[body.group] for body in bodies], edgecolor="black", linewidth=0.5)
@@ -183,7 +183,7 @@ def per_body_figure(report: Report, title: str) -> Figure:
 
 def groups_figure(report: Report, title: str) -> Figure:
     """Fig. 7b: boxplots of per-body fitness, training vs test (and the other bodies, if evaluated)."""
-    figure, axes = _figure()
+    figure, axes = new_axes()
     groups = [group for group in GROUPS if report.group(group)]
     samples = [np.concatenate([body.mean("fitness") for body in report.group(group)]) for group in groups]
     boxes = axes.boxplot(samples, patch_artist=True, widths=0.5, medianprops={"color": "black"})
@@ -207,7 +207,7 @@ def groups_figure(report: Report, title: str) -> Figure:
 def displacement_figure(report: Report, title: str) -> Figure:
     """Forward (x) displacement of every evaluated body, error bars over repeats (see ``_bars``), coloured by set."""
     bodies = list(report.bodies.values())
-    figure, axes = _figure(width=max(6.4, 0.45 * len(bodies) + 2))
+    figure, axes = new_axes(width=max(6.4, 0.45 * len(bodies) + 2))
     heights, errors, what = _bars(report, "displacement_x")
     axes.bar(range(len(bodies)), heights, yerr=errors, capsize=3,
              color=[GROUP_COLOURS[body.group] for body in bodies], edgecolor="black", linewidth=0.5)
@@ -294,7 +294,7 @@ def summary_figure(kinds: dict[str, tuple[str, np.ndarray]], body_set: str) -> F
     """README's front-page figure: per controller kind, the held-out performance profile of its
     group that transfers best (zero-shot: no search on these bodies), with its 95 % bootstrap
     band over bodies. kinds: controller -> (group name, (seeds, bodies) median dx)."""
-    figure, axes = _figure(width=9.0, height=4.0)
+    figure, axes = new_axes(width=9.0, height=4.0)
     scores = {kind: np.atleast_2d(np.asarray(dx, dtype=float)) for kind, (_, dx) in kinds.items()}
     thresholds, _, _ = _profile_range(scores.values())
     walk = TRANSFER_THRESHOLDS_M[0]
@@ -323,7 +323,8 @@ def save_figure(figure: Figure, stem: str | Path, *, formats: Sequence[str] = ("
     return paths
 
 
-def _figure(width: float = 6.4, height: float = 4.4):
+def new_axes(width: float = 6.4, height: float = 4.4):
+    """(figure, axes): one gridded axes, laid out to fit (the figures here, and studies' own)."""
     figure = Figure(figsize=(width, height), layout="constrained")
     FigureCanvasAgg(figure)
     axes = figure.subplots()
