@@ -1,0 +1,122 @@
+"""Issue 38's pilot: which levers make a shared controller carry straight to new bodies?
+
+Each pilot is one seed (0) of one lever at the implicitfast x3 budget judged on RK4: the study
+preset's walking formulation with SNES (studies/configs/opt-snes-implicitfast.toml), popsize 32,
+60 generations on implicitfast at 1 ms, 2 micro-perturbed episodes per body, the paper's four
+training bodies; every centre check and the final selection on RK4. Runs:
+
+- ``wave-forward``: the baseline at this budget (the wave, paying dx);
+- ``wave-straight``: the fitness that pays for walking straight, D = w_d (dx - |dy|);
+- ``urma-straight``: URMA's hinge descriptions and the core's body-frame state, paying straight.
+
+Measured on the development set ``generated:20:5`` (never the held-out set), 8 micro-perturbed
+RK4 episodes of 6 s per body (seed 0): each body's median dx, median |xy| and median net turn
+|yaw| (the core's heading at the end, degrees); the share of bodies whose median dx reaches
+0.15 m; and the median over bodies of the net turn.
+
+Decision rule, written before the runs: a lever is taken to three seeds (the study on
+generated:100:9, babyb and gecko) when its pilot's share of dev bodies at >= 0.15 m is at least
+the baseline's plus 10 points, or its median net turn is at most half the baseline's with a share
+no lower. One seed decides nothing about the levers' effects (untested, one seed); it only picks
+what the three-seed study runs. Two lanes, one thread each; a stopped run resumes exactly::
+
+    .venv/bin/python studies/levers.py run A & .venv/bin/python studies/levers.py run B
+    .venv/bin/python studies/levers.py measure     # studies/levers/measures.json and a table
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent / "levers"
+DECLOCO = str(Path(sys.executable).with_name("decloco"))
+DEV_SET, REPEATS, SEED, GENERATIONS = "generated:20:5", 8, 0, 60
+RUNS = {  # name -> (controller, fitness distance)
+    "wave-forward": ("wave", "forward"),
+    "wave-straight": ("wave", "straight"),
+    "urma-straight": ("urma", "straight"),
+}
+LANES = {"A": ("wave-straight", "wave-forward"), "B": ("urma-straight",)}
+
+
+def train(name: str) -> None:
+    controller, distance = RUNS[name]
+    folder = ROOT / f"{name}-s{SEED}"
+    if (folder / "checkpoint.pkl").is_file():
+        command = [DECLOCO, "train", "--resume", str(folder), "--threads", "1"]
+    else:
+        ROOT.mkdir(parents=True, exist_ok=True)
+        config = ROOT / f"{distance}.toml"
+        base = (Path(__file__).resolve().parent / "configs" / "opt-snes-implicitfast.toml").read_text()
+        config.write_text(base + f'\n[fitness]\ndistance = "{distance}"\n')
+        command = [DECLOCO, "train", "--preset", "study", "--config", str(config), "--controller", controller,
+                   "--seed", str(SEED), "--generations", str(GENERATIONS), "--threads", "1", "--out", str(folder)]
+    subprocess.run(command, check=True)
+
+
+def net_turns(controller, params, robots, config) -> list[dict]:
+    """Per body: median dx, |xy| and |net turn| (degrees) over REPEATS perturbed RK4 episodes."""
+    from decloco.controllers.networks import heading
+    from decloco.simulation import Engine
+    from decloco.simulation.perturbation import episode_perturbations
+
+    rows = []
+    with Engine(robots, config=config, threads=1) as engine:
+        for robot in robots:
+            noise = episode_perturbations(robot.body.name, robot.num_hinges, config.num_controls, 1e-4, (SEED,),
+                                          REPEATS, 1)
+            (episodes,) = engine.run(controller, np.tile(params, (REPEATS, 1)), record_states=True,
+                                     bodies=[robot.body.name], target_noise=[noise])
+            core = episodes.states[:, -1, 1:8]  # the state's time, then qpos: the core's x y z and w x y z
+            yaw = np.degrees(heading(np.concatenate([core[:, :3], core[:, 4:7], core[:, 3:4]], axis=1))[2])
+            moved = episodes.core_end - episodes.core_start
+            rows.append({"body": robot.body.name, "dx": float(np.median(moved[:, 0])),
+                         "xy": float(np.median(np.hypot(moved[:, 0], moved[:, 1]))),
+                         "turn": float(np.median(np.abs(yaw)))})
+    return rows
+
+
+def measure() -> None:
+    import decloco
+    from decloco.bodies import build_model
+    from decloco.controllers import read_params
+    from decloco.simulation import SimulationConfig
+
+    robots = [build_model(body) for body in decloco.bodies(DEV_SET)]
+    document = {}
+    for name in RUNS:
+        best = ROOT / f"{name}-s{SEED}" / "best.json"
+        if not best.is_file() or json.loads(best.read_text()).get("kind") != "selected":
+            print(f"{name}: not finished")
+            continue
+        controller, params, _ = read_params(best)
+        rows = net_turns(controller, params, robots, SimulationConfig())
+        dx = np.array([row["dx"] for row in rows])
+        document[name] = {"bodies": rows, "share_015": float(np.mean(dx >= 0.15)), "median_dx": float(np.median(dx)),
+                          "median_xy": float(np.median([row["xy"] for row in rows])),
+                          "median_turn": float(np.median([row["turn"] for row in rows]))}
+        print(f"{name}: share >= 0.15 m {document[name]['share_015']:.0%}, median dx {document[name]['median_dx']:+.3f} m, "
+              f"|xy| {document[name]['median_xy']:.3f} m, net turn {document[name]['median_turn']:.0f} deg", flush=True)
+    (ROOT / "measures.json").write_text(json.dumps(document, indent=1) + "\n")
+    base = document.get("wave-forward")
+    for name, row in document.items():
+        if base is None or name == "wave-forward":
+            continue
+        taken = (row["share_015"] >= base["share_015"] + 0.10
+                 or (row["median_turn"] <= base["median_turn"] / 2 and row["share_015"] >= base["share_015"]))
+        print(f"{name}: {'taken to three seeds' if taken else 'not taken'} by the rule (untested, one seed)")
+
+
+if __name__ == "__main__":
+    if sys.argv[1:2] == ["run"]:
+        for run_name in LANES[sys.argv[2]]:
+            train(run_name)
+    elif sys.argv[1:2] == ["measure"]:
+        measure()
+    else:
+        sys.exit(__doc__)
