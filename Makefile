@@ -8,11 +8,21 @@ STAMP := $(VENV)/.installed
 
 setup: $(STAMP)
 
+UV := uv==0.13.15
+# uv installs the lock about ten times faster than pip (12 s against about 100 s here, the same
+# packages); it reads pip's find-links (where a local torch build lies) from PIP_FIND_LINKS. Where
+# uv cannot be had or fails, pip installs the same lock.
+FIND_LINKS = $(if $(PIP_FIND_LINKS),$(subst $() ,$(comma),$(strip $(PIP_FIND_LINKS))))
+comma := ,
+
 # Reinstall only when the project's dependencies change.
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[test,warp,docs,trackers]'
+	( $(BIN)/python -m pip install --quiet '$(UV)' && \
+	  UV_FIND_LINKS='$(FIND_LINKS)' $(BIN)/uv pip install --quiet -p $(BIN)/python -c constraints.txt \
+	    -e '.[test,warp,docs,trackers]' ) || \
+	  $(BIN)/python -m pip install --quiet -c constraints.txt -e '.[test,warp,docs,trackers]'
 	touch $(STAMP)
 
 # .ci/viewer-deps installs what the viewer's end-to-end test needs, or says in one line why it skips.
