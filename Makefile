@@ -9,9 +9,10 @@ STAMP := $(VENV)/.installed
 setup: $(STAMP)
 
 UV := uv==0.13.15
-# uv installs the lock about ten times faster than pip (12 s against about 100 s here, the same
-# packages); it reads pip's find-links (where a local torch build lies) from PIP_FIND_LINKS. Where
-# uv cannot be had or fails, pip installs the same lock.
+# torch first, by pip: pip reads every find-links and index of its configuration (pip.conf and
+# PIP_*), where a local CPU build of the lock's torch lies; uv reads none of pip.conf and could
+# fetch the registry's CUDA build instead. Then uv installs the rest of the lock about ten times
+# faster than pip would (the same packages); where uv cannot be had or fails, pip installs it.
 FIND_LINKS = $(if $(PIP_FIND_LINKS),$(subst $() ,$(comma),$(strip $(PIP_FIND_LINKS))))
 comma := ,
 
@@ -19,6 +20,7 @@ comma := ,
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -c constraints.txt torch
 	( $(BIN)/python -m pip install --quiet '$(UV)' && \
 	  UV_FIND_LINKS='$(FIND_LINKS)' $(BIN)/uv pip install --quiet -p $(BIN)/python -c constraints.txt \
 	    -e '.[test,warp,docs,trackers]' ) || \

@@ -13,7 +13,11 @@ fidelity; benchmarks/RESULTS.md §9.) For each setting of ``search_cost.LADDER``
 A setting that blows up, or ranks worse than implicitfast at 1 ms does, is out. Prints one JSON
 document (and writes it to ``--out`` after every setting)::
 
-    .venv/bin/python benchmarks/search_fidelity.py [--threads 1] [--out benchmarks/results/search_fidelity.json]
+    .venv/bin/python benchmarks/search_fidelity.py [--threads 1] [--rungs 1,2] [--repeats 4]
+        [--out benchmarks/results/search_fidelity.json]
+
+``--rungs`` picks the ladder's settings by number (RK4, rung 0, is the reference either way:
+its blow-ups are counted only when it is named).
 """
 
 from __future__ import annotations
@@ -89,16 +93,17 @@ def main() -> None:
     parser.add_argument("--solutions", type=int, default=8)
     parser.add_argument("--repeats", type=int, default=4)
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--rungs", default="", help="the ladder's rungs by number (search_cost.LADDER; 0: RK4); default all")
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
-    ladder = settings(6.0)
+    rk4, ladder = settings(6.0, "0")[0], settings(6.0, args.rungs)
     bodies = body_set(args.bodies)
     document = {"bodies": args.bodies, "solutions": args.solutions, "repeats": args.repeats, "settings": []}
     for config in ladder:
         began = time.perf_counter()
         row = {"physics": config.physics, "blow_ups": blow_ups(config, bodies, args.solutions, args.threads)}
         if config.integrator != "rk4":
-            row["ranking"] = ranking(config, ladder[0], args.repeats, args.threads)
+            row["ranking"] = ranking(config, rk4, args.repeats, args.threads)
         row["wall_s"] = time.perf_counter() - began
         document["settings"].append(row)
         print(json.dumps(row), flush=True)

@@ -268,7 +268,8 @@ def test_the_study_reads_each_runs_own_measures_at_its_steps(study):
 
 def test_the_curves_draw_each_method_in_its_kinds_colour_adapted_solid_and_scratch_dashed(study):
     """The study's figure: the adapted and the from-scratch search of one kind (scn0) in that
-    kind's registry colour and a shade of it, never the same colour; the legend beside the data."""
+    kind's registry colour and a shade of it, never the same colour; the legend beside the data.
+    (read_adaptation gives the methods in folder order, "adapted" first: it gets the colour itself.)"""
     from matplotlib.colors import to_hex
 
     from decloco.controllers import CONTROLLERS
@@ -276,7 +277,7 @@ def test_the_curves_draw_each_method_in_its_kinds_colour_adapted_solid_and_scrat
     from test_plots import _legend_clear_of_every_axes
 
     methods = read_adaptation(study)
-    assert {method.controller for method in methods.values()} == {"scn0"}
+    assert list(methods) == ["adapted", "scratch"] and {method.controller for method in methods.values()} == {"scn0"}
     figure = adaptation_curves(methods)
     lines = {line.get_label(): line for line in figure.axes[0].get_lines() if not line.get_label().startswith("_")}
     assert set(lines) == {"adapted", "scratch"}

@@ -299,25 +299,27 @@ def test_global_inputs_are_poses_in_the_heading_frame_and_the_cores_motion():
 
 
 def test_urma_describes_each_hinge_in_the_cores_frame_over_the_bodys_size():
-    """One hinge on each side face of the core: the hinge farthest from the core reads |p|/ρ = 1;
-    the same tree read at another size reads the same descriptions; each axis is the joint axis
-    turned into the core's frame (a hinge on the left face: its y axis turned 90° about z)."""
+    """A hinge on each face of the core (canonical order front, right, back, left), the back one
+    turned 90° about its own x: each reads its face's direction at |p|/ρ = 1, and its joint axis,
+    a hinge's y, turned by its face's yaw ψ to (-sin ψ, cos ψ, 0), or upright for the turned one.
+    Behind a chain the farthest hinge sets ρ; the same tree at another size reads the same."""
     from decloco.controllers.urma import body_size, description
 
-    layout = layout_of({"type": "core", "children": {
+    faces = layout_of({"type": "core", "children": {"left": {"type": "hinge"}, "front": {"type": "hinge"},
+                                                     "right": {"type": "hinge"},
+                                                     "back": {"type": "hinge", "rotation_deg": 90}}})
+    np.testing.assert_allclose(description(faces), [[1, 0, 0, 0, 1, 0], [0, -1, 0, 1, 0, 0], [-1, 0, 0, 0, 0, 1],
+                                                    [0, 1, 0, -1, 0, 0]], atol=1e-12)
+    chain = layout_of({"type": "core", "children": {
         "left": {"type": "hinge", "children": {"attachment": {"type": "brick"}}},
         "front": {"type": "hinge", "children": {"attachment": {"type": "hinge"}}}}})
-    d = description(layout)
-    distances = np.linalg.norm(layout.position, axis=1)
-    assert body_size(layout) == pytest.approx(distances.max()) and d[:, :3].max() <= 1.0 + 1e-12
+    d = description(chain)
+    distances = np.linalg.norm(chain.position, axis=1)
+    assert body_size(chain) == pytest.approx(distances.max()) and d[:, :3].max() <= 1.0 + 1e-12
     np.testing.assert_allclose(np.linalg.norm(d[:, :3], axis=1), distances / distances.max(), atol=1e-12)
-    np.testing.assert_allclose(d[:, 3:], layout.axis, atol=0)
-    front, left = int(np.argmax(layout.position[:, 0])), int(np.argmax(layout.position[:, 1]))
-    np.testing.assert_allclose(np.abs(d[left, 3:]), [1.0, 0.0, 0.0], atol=1e-12)  # the y axis turned 90° about z
-    np.testing.assert_allclose(np.abs(d[front, 3:]), [0.0, 1.0, 0.0], atol=1e-12)
-    np.testing.assert_allclose(d[front, 1:3], 0.0, atol=1e-12)  # straight ahead of the core
-    assert d[front, 0] == pytest.approx(1.0)  # the outer front hinge is the farthest
-    scaled = dataclasses.replace(layout, position=layout.position * 2.5)
+    outer = int(np.argmax(chain.position[:, 0]))
+    np.testing.assert_allclose(d[outer, :3], [1.0, 0.0, 0.0], atol=1e-12)  # the outer front hinge is the farthest
+    scaled = dataclasses.replace(chain, position=chain.position * 2.5)
     np.testing.assert_allclose(description(scaled), d, atol=1e-12)
 
 
@@ -354,7 +356,7 @@ def test_urma_targets_equal_a_hand_computation():
 
     layout = hinge_layout(build_model(standard_body("gecko")))
     controller = make_controller("urma")
-    assert controller.num_params == 35 + 54 + 1 + 48 + 96 + 96 == 330
+    assert controller.num_params == 35 + 63 + 1 + 48 + 96 + 96 == 339
     params = np.random.default_rng(11).uniform(-0.5, 0.5, (2, controller.num_params))
     seen = observation(2, 6, seed=8)
     seen.core[:, 3:] = Rotation.random(2, random_state=1).as_quat()
@@ -366,9 +368,9 @@ def test_urma_targets_equal_a_hand_computation():
     d, rho = description(layout), body_size(layout)
     for e in range(2):
         p = params[e]
-        w, u, b = p[:35], p[35:89].reshape(6, 9), p[89]
-        amp, omega, phase = p[90:106], p[106:122], p[122:138]
-        k, m = p[138:234].reshape(16, 6), p[234:330].reshape(16, 6)
+        w, u, b = p[:35], p[35:98].reshape(7, 9), p[98]
+        amp, omega, phase = p[99:115], p[115:131], p[131:147]
+        k, m = p[147:243].reshape(16, 6), p[243:339].reshape(16, 6)
         core = Rotation.from_quat(seen.core[e, 3:])
         g = np.concatenate([core.inv().apply(seen.core_velocity[e, :3]), seen.core_velocity[e, 3:],
                             core.inv().apply([0.0, 0.0, -1.0])])
@@ -380,7 +382,7 @@ def test_urma_targets_equal_a_hand_computation():
         for j, row in enumerate(layout.neighbours(4)):
             fourier = sum(amp[i] * (1 + m[i] @ d[j]) * np.sin(omega[i] * t + phase[i] + k[i] @ d[j]) for i in range(16))
             x = np.concatenate([local[j]] + [local[n] for n in row])
-            expected = w @ x + d[j] @ u @ g + b + fourier
+            expected = w @ x + np.concatenate([[1.0], d[j]]) @ u @ g + b + fourier
             assert got[e, j] == pytest.approx(np.clip(expected, -HINGE_RANGE, HINGE_RANGE), abs=1e-9)
 
 

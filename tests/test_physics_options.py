@@ -101,10 +101,19 @@ def test_fewer_solver_iterations_are_other_physics_and_cost_fewer_iterations():
     assert iterations[2] <= 2 < iterations[100]
 
 
-def test_an_engine_refuses_models_compiled_for_another_timestep():
-    robot = build_model(standard_body("spider"), timestep=0.002)
-    with pytest.raises(ValueError, match="compiled with timestep 0.002"):
+@pytest.mark.parametrize("compiled, message", [
+    ({"timestep": 0.002}, "compiled with timestep 0.002, the episodes need 0.001"),
+    ({"integrator": "implicitfast"}, "compiled with integrator implicitfast, the episodes need rk4"),
+    ({"iterations": 5}, "compiled with iterations 5, the episodes need 100"),
+    ({"cone": "elliptic"}, "compiled with cone elliptic, the episodes need pyramidal"),
+    ({"collisions": "floor"}, "compiled with collisions floor, the episodes need all"),
+])
+def test_an_engine_refuses_models_compiled_for_other_physics(compiled, message):
+    """An engine never steps other physics than its episodes name (and report)."""
+    robot = build_model(standard_body("spider"), **compiled)
+    with pytest.raises(ValueError, match=message):
         make_engine([robot], SimulationConfig(), 1)
+    make_engine([robot], SimulationConfig(**compiled), 1).close()  # the episodes that name it run
 
 
 @pytest.mark.parametrize("section, message", [
@@ -190,8 +199,9 @@ def test_a_run_trained_on_implicitfast_selects_on_rk4_and_resumes_exactly(tmp_pa
 def test_presets_judge_on_rk4_and_an_old_run_without_a_judge_keeps_its_own_physics():
     from decloco.evolution.config import config_from_dict
 
-    for preset in ("paper", "quick", "study", "demo"):
-        assert load_config(preset=preset).judge_simulation.integrator == "rk4"
+    for preset in ("paper", "quick", "study", "demo", "adapt"):
+        judged = load_config(preset=preset).judge_simulation
+        assert judged.paper_physics() == judged  # RK4 at 1 ms, MuJoCo's solver, every contact
     settings = load_config(preset="smoke").as_dict()
     settings["simulation"]["integrator"] = "implicitfast"
     del settings["judge"]  # a config.toml written before [judge] existed
@@ -231,6 +241,16 @@ def test_the_judge_keeps_the_control_period_in_seconds(tmp_path, timestep, perio
     assert (judged.control_period, judged.timestep, judged.integrator) == (steps, judge, "rk4")
     assert judged.control_period * judged.timestep == pytest.approx(period * timestep, rel=1e-12)
     assert judged.num_controls == config.simulation.num_controls and judged.seconds == 1.0
+
+
+def test_a_search_on_cheap_solver_settings_is_judged_on_the_papers_physics_by_every_preset_that_judges(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('[simulation]\nintegrator = "implicitfast"\niterations = 3\nls_iterations = 4\ncone = "elliptic"\n'
+                    'collisions = "floor"\n')
+    for preset in ("paper", "quick", "study", "demo", "adapt"):
+        config = load_config(preset=preset, config_file=path)
+        assert config.simulation.physics.endswith("elliptic cone, floor contacts only")
+        assert config.judge_simulation.physics == "rk4, 1 ms", preset
 
 
 def test_the_judge_restores_each_solver_setting_it_names_and_keeps_the_rest(tmp_path):

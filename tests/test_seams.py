@@ -176,7 +176,7 @@ def test_a_pool_compiled_plan_by_plan_trains_to_the_same_bits_as_one_compiled_wh
                         or make_engine(robots, *args, **kwargs))
     assert run_cli("train", "--preset", "smoke", "--config", str(config), "--out", str(planned))[0] == 0
     assert built and all(len(names) == 2 for names in built)  # each plan's two bodies, never the pool
-    assert len({tuple(names) for names in built}) > 1
+    assert len({tuple(names) for names in built}) > 1 and len(built) <= 3  # built again only for a new plan
     for name in ("generations.csv", "best.json", "center.json"):
         lines = (whole / name).read_text().splitlines()
         other = (planned / name).read_text().splitlines()
@@ -185,6 +185,35 @@ def test_a_pool_compiled_plan_by_plan_trains_to_the_same_bits_as_one_compiled_wh
             lines, other = ([",".join(v for i, v in enumerate(line.split(",")) if i != wall) for line in text]
                             for text in (lines, other))
         assert lines == other, name
+
+
+def test_a_copy_of_a_problem_on_a_large_pool_compiles_its_own_plan_and_evaluates_the_same(monkeypatch):
+    """What a Ray actor gets: a copy without the engine or the compiled models; it compiles the
+    plan's bodies itself and gives the bits the original gives."""
+    import copy
+
+    import decloco.evolution.problem as problem_module
+    from decloco.evolution.problem import GenerationPlan, LocomotionProblem
+    from decloco.fitness import FitnessConfig
+
+    monkeypatch.setattr(problem_module, "WHOLE_POOL", 2)
+    problem = LocomotionProblem(controller=make_controller("scn0"), slots=2, simulation=SHORT, fitness=FitnessConfig(),
+                                bodies=[standard_body(name) for name in ("spider", "gecko", "babya", "snake")],
+                                initial_bounds=(-0.1, 0.1), seed=0, threads=1)
+    try:
+        problem.set_plan(GenerationPlan(("snake", "gecko")))
+        batch = problem.generate_batch(4)
+        problem.evaluate(batch)
+        remote = copy.deepcopy(problem)
+        assert remote._engine is None and not remote._robots
+        again = remote.generate_batch(4)
+        again.set_values(batch.values.clone())
+        remote.evaluate(again)
+        assert [r.body.name for r in remote.engine().robots] == ["snake", "gecko"]
+        np.testing.assert_array_equal(again.evals.numpy(), batch.evals.numpy())
+        remote.close()
+    finally:
+        problem.close()
 
 
 def test_a_large_pool_is_named_by_its_sets_when_training_starts(run_cli, tmp_path):

@@ -59,7 +59,7 @@ INTEGRATORS = {"rk4": mujoco.mjtIntegrator.mjINT_RK4, "implicitfast": mujoco.mjt
 CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}
 # Which contacts MuJoCo looks for: "all" (the paper's: every pair of geoms not in one body or a
 # parent and its child) or "floor" (only module-floor contacts; a body's modules pass through
-# each other, a cheaper search physics that the judge does not use).
+# each other: a cheaper search physics, which the presets' [judge] replaces by "all").
 COLLISIONS = ("all", "floor")
 SOLVER_ITERATIONS, LINE_SEARCH_ITERATIONS = 100, 50  # MuJoCo's defaults (mjOption.iterations, ls_iterations)
 
@@ -76,6 +76,9 @@ def build_spec(body: Body, *, torque_limited: bool = True, integrator: str = "rk
     spec = _unplaced_spec(body, torque_limited=torque_limited)
     spec.option.integrator = INTEGRATORS[integrator]
     spec.option.timestep = timestep
+    for name, value, known in (("cone", cone, CONES), ("collisions", collisions, COLLISIONS)):
+        if value not in known:
+            raise ValueError(f"{name} must be one of {', '.join(known)}, got {value!r}")
     spec.option.iterations = iterations
     spec.option.ls_iterations = ls_iterations
     spec.option.cone = CONES[cone]
@@ -83,13 +86,22 @@ def build_spec(body: Body, *, torque_limited: bool = True, integrator: str = "rk
         for geom in spec.geoms:
             if geom.name != "floor":
                 geom.conaffinity = 0
-    elif collisions != "all":
-        raise ValueError(f"collisions must be one of {', '.join(COLLISIONS)}, got {collisions!r}")
     probe = spec.compile()
     data = mujoco.MjData(probe)
     mujoco.mj_forward(probe, data)
     spec.body("core").pos = [0.0, 0.0, -_lowest_point(probe, data)]
     return spec
+
+
+def compiled_physics(model: mujoco.MjModel) -> dict:
+    """The physics settings ``model`` was compiled with, as ``build_spec`` takes them (integrator,
+    timestep, iterations, ls_iterations, cone, collisions)."""
+    robot = [geom for geom in range(model.ngeom) if model.geom_bodyid[geom] != 0]  # not the world's floor
+    return {"integrator": next(name for name, value in INTEGRATORS.items() if value == model.opt.integrator),
+            "timestep": float(model.opt.timestep), "iterations": int(model.opt.iterations),
+            "ls_iterations": int(model.opt.ls_iterations),
+            "cone": next(name for name, value in CONES.items() if value == model.opt.cone),
+            "collisions": "floor" if robot and not model.geom_conaffinity[robot].any() else "all"}
 
 
 def build_model(body: Body, *, torque_limited: bool = True, **physics) -> RobotModel:

@@ -11,10 +11,10 @@ reading the trunk's state in its own frame. This kind does both for the travelli
 - the read-out takes each hinge's own and neighbours' live poses in the core's heading frame,
   positions over ρ (``global``'s frame, ``networks.in_heading_frame``);
 - g, the core's state in the core's own frame (``body_frame``): its linear velocity, its angular
-  velocity (the yaw rate among it) and gravity, enters every hinge through d_jᵀ U g, so that a
-  hinge's answer to a turn or a tilt depends on where it sits and how it bends.
+  velocity (the yaw rate among it) and gravity, enters every hinge through (1, d_j)ᵀ U g: a
+  part every hinge shares, and a part that depends on where the hinge sits and how it bends.
 
-target_j = clip(w·x̃_j + d_jᵀ U g + b + Σ_i A_i (1 + m_i·d_j) sin(ω_i t + φ_i + k_i·d_j), ±range).
+target_j = clip(w·x̃_j + (1, d_j)ᵀ U g + b + Σ_i A_i (1 + m_i·d_j) sin(ω_i t + φ_i + k_i·d_j), ±range).
 Nothing is carried between steps.
 """
 
@@ -32,12 +32,14 @@ from decloco.controllers.networks import (Controller, WaveSCN, _consecutive, gat
                                           input_indices, read_out)
 
 DESCRIPTION_SIZE = 6  # d_j: rest position over the body's size (3), joint axis (3), both in the core's frame
+FEEDBACK_SIZE = DESCRIPTION_SIZE + 1  # (1, d_j): what the core's state reaches a hinge through
 BODY_FRAME_SIZE = 9  # g: the core's linear velocity (3), angular velocity (3) and gravity (3), in the core's frame
 
 
 def body_size(layout: HingeLayout) -> float:
-    """ρ (m): the largest distance of a hinge's moved body from the core's centre at rest."""
-    return float(np.sqrt(np.max(np.sum(layout.position * layout.position, axis=1))))
+    """ρ (m): the largest distance of a hinge's moved body (its servo) from the core's centre at rest."""
+    x, y, z = layout.position[:, 0], layout.position[:, 1], layout.position[:, 2]
+    return float(np.sqrt(np.max(x * x + y * y + z * z)))
 
 
 def description(layout: HingeLayout) -> np.ndarray:
@@ -68,7 +70,7 @@ class UrmaWave(WaveSCN):
 
     def parameter_slices(self) -> dict[str, slice]:
         s = self.sinusoids
-        return _consecutive(("w", self.input_size), ("u", DESCRIPTION_SIZE * BODY_FRAME_SIZE), ("b", 1),
+        return _consecutive(("w", self.input_size), ("u", FEEDBACK_SIZE * BODY_FRAME_SIZE), ("b", 1),
                             ("amplitude", s), ("frequency", s), ("phase", s), ("wave", DESCRIPTION_SIZE * s),
                             ("gain", DESCRIPTION_SIZE * s))
 
@@ -78,11 +80,12 @@ class UrmaWave(WaveSCN):
         gain = 1.0 + portable.contract("esk,hk->esh", parts["gain"].reshape(-1, self.sinusoids, DESCRIPTION_SIZE),
                                        place)
         fourier = self.travelling(parts, place, parts["amplitude"][:, :, None] * gain, num_controls)
-        # d_jᵀ U: (E x H x 9), what each hinge makes of the core's body-frame state
-        feedback = portable.contract("ekg,hk->ehg", parts["u"].reshape(-1, DESCRIPTION_SIZE, BODY_FRAME_SIZE), place)
+        # (1, d_j)ᵀ U: (E x H x 9), what each hinge makes of the core's body-frame state
+        reads = np.concatenate([np.ones((len(place), 1)), place], axis=1)
+        feedback = portable.contract("ekg,hk->ehg", parts["u"].reshape(-1, FEEDBACK_SIZE, BODY_FRAME_SIZE), reads)
         return {"inputs": input_indices(layout, self.neighbours), "w": parts["w"][:, :, None].copy(),
                 "b": parts["b"], "fourier": fourier, "feedback": feedback,
-                "scale": np.array([1.0 / body_size(layout)])}, {}
+                "size": np.array([body_size(layout)])}, {}
 
     # It reads every pose in the core's heading frame and the core's state in its own frame, both
     # turning with the body: adaptation has no world frame of it to turn.
@@ -91,8 +94,8 @@ class UrmaWave(WaveSCN):
 
     def targets(self, prepared, state, observation, t, xp=np):
         local, _ = in_heading_frame(observation, xp)
-        scale = prepared["scale"][0]
-        local = xp.concatenate([local[..., 0:3] * scale, local[..., 3:]], -1)  # positions over the body's size
+        size = prepared["size"][0]
+        local = xp.concatenate([local[..., 0:3] / size, local[..., 3:]], -1)  # positions over the body's size
         x = gathered(local, prepared["inputs"])
         g = body_frame(observation.core, observation.core_velocity, xp)
         raw = (read_out(x, prepared["w"], xp) + portable.contract("ehg,eg->eh", prepared["feedback"], g, xp=xp)

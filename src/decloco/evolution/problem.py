@@ -11,7 +11,8 @@ engine, which simulates every (solution, body) episode of the plan together. A p
 ``WHOLE_POOL`` bodies is compiled once per process, whole; a larger one (bodies drawn fresh
 from thousands, ``[run] bodies_per_generation``) only as each plan names its bodies, the last
 few plans' models kept. An episode does not depend on the other bodies of its engine, so either
-way gives the same bits. Besides the fitness, every per-body term of every solution goes
+way gives the same bits. (On the Warp backend each new plan also puts its models on the device
+again: a large pool costs that once per generation.) Besides the fitness, every per-body term of every solution goes
 back as EvoTorch evaluation data, so the terms reach the main process whether the batch was
 evaluated here or by actors.
 
@@ -101,7 +102,7 @@ class LocomotionProblem(Problem):
     @property
     def _nonserialized_attribs(self) -> list[str]:
         # The engine (MuJoCo models, thread pool) is built where the problem evaluates, not shipped.
-        return [*super()._nonserialized_attribs, "_engine", "_robots"]
+        return [*super()._nonserialized_attribs, "_engine", "_robots", "_by_name"]
 
     def set_plan(self, plan: GenerationPlan) -> None:
         """Evaluate the next batches on ``plan``'s bodies (``slots`` of the pool's names)."""
@@ -153,8 +154,10 @@ class LocomotionProblem(Problem):
             robots = self._robots = {}
         robot = robots.pop(name, None)
         if robot is None:
-            robot = build_model(next(body for body in self.bodies if body.name == name),
-                                **self.simulation.model_options())
+            by_name = getattr(self, "_by_name", None)
+            if by_name is None:
+                by_name = self._by_name = {body.name: body for body in self.bodies}
+            robot = build_model(by_name[name], **self.simulation.model_options())
         robots[name] = robot  # the most recent last
         while len(robots) > KEPT_PLANS * self.slots:
             robots.pop(next(iter(robots)))

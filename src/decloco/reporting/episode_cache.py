@@ -58,7 +58,9 @@ FORMAT = 3  # 3: keyed by what an evaluation is, checked by re-simulating one ep
 
 # The settings every key of FORMAT 3 holds, whatever their value. A setting added since enters a
 # key only away from its default: a new knob (a solver option, a fitness term) keeps every cached
-# evaluation that leaves it alone, and one that sets it is another evaluation.
+# evaluation that leaves it alone, and one that sets it is another evaluation. So the default of
+# a setting added since must never change (an old key would then name the new default's
+# episodes): change it by bumping FORMAT.
 KEYED_ALWAYS = {
     "simulation": ("seconds", "control_period", "torque_limited", "perturbation", "integrator", "timestep",
                    "backend", "warp_device"),

@@ -34,7 +34,7 @@ from mujoco import rollout
 from decloco.bodies.geometry import HINGE_RANGE
 from decloco.bodies.layout import hinge_layout
 from decloco.bodies.mjcf import (CORE_SENSOR_SIZE, HINGE_SENSOR_SIZE, LINE_SEARCH_ITERATIONS, SOLVER_ITERATIONS,
-                                 TIMESTEP, RobotModel)
+                                 TIMESTEP, RobotModel, compiled_physics)
 from decloco.controllers.networks import STATE_SIZE, Controller, Observation
 
 WARP_DEVICES = ("cuda", "cpu")  # MuJoCo Warp's devices: the first GPU, or its CPU device for tests
@@ -150,6 +150,18 @@ def _at_period(controller, config: SimulationConfig):
     return at_period(config.control_seconds) if at_period is not None else controller
 
 
+def check_compiled(robots: Sequence[RobotModel], config: SimulationConfig) -> None:
+    """ValueError unless every robot was compiled with ``config``'s physics (its integrator,
+    timestep and solver settings): an engine never steps other physics than its episodes name."""
+    wanted = {name: value for name, value in config.model_options().items() if name != "torque_limited"}
+    for robot in robots:
+        compiled = compiled_physics(robot.model)
+        for name, value in wanted.items():
+            if compiled[name] != value:
+                raise ValueError(f"{robot.body.name} was compiled with {name} {compiled[name]}, "
+                                 f"the episodes need {value}")
+
+
 def default_threads() -> int:
     """The machine's cores available to this process."""
     try:
@@ -191,10 +203,7 @@ class Engine:
         self.threads = default_threads() if threads is None else int(threads)
         if self.threads < 1:
             raise ValueError(f"threads must be at least 1, got {threads}")
-        for robot in self.robots:
-            if robot.model.opt.timestep != config.timestep:
-                raise ValueError(f"{robot.body.name} was compiled with timestep {robot.model.opt.timestep}, "
-                                 f"the episodes need {config.timestep}")
+        check_compiled(self.robots, config)
         # One single-threaded rollout (nthread=0: it steps on the calling thread) and one MjData
         # per body for each lane; lane 0 runs on the caller's thread, the others on the executor's.
         self._rollouts = [rollout.Rollout(nthread=0) for _ in range(self.threads)]

@@ -36,7 +36,7 @@ from decloco.bodies.mjcf import CORE_SENSOR_SIZE, HINGE_SENSOR_SIZE, RobotModel
 from decloco.bodies.layout import hinge_layout
 from decloco.controllers.networks import Controller, Observation
 from decloco.errors import UserError
-from decloco.simulation.engine import WARP_DEVICES, BodyEpisodes, SimulationConfig, _at_period
+from decloco.simulation.engine import WARP_DEVICES, BodyEpisodes, SimulationConfig, _at_period, check_compiled
 
 DEVICES = WARP_DEVICES
 # MuJoCo resets a state whose entries pass this (mjMAXVAL); Warp does not, so we check.
@@ -86,6 +86,7 @@ class WarpEngine:
         if device == "cuda" and not torch.cuda.is_available():
             raise UserError(f"the warp backend on a GPU needs a CUDA build of torch, this one is {torch.__version__}")
         self.robots = list(robots)
+        check_compiled(self.robots, config)
         self.config = config
         self.threads = threads
         self.deterministic = deterministic
