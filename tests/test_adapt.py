@@ -268,8 +268,8 @@ def test_the_study_reads_each_runs_own_measures_at_its_steps(study):
 
 def test_the_curves_draw_each_method_in_its_kinds_colour_adapted_solid_and_scratch_dashed(study):
     """The study's figure: the adapted and the from-scratch search of one kind (scn0) in that
-    kind's registry colour and a shade of it, never the same colour; the legend beside the data.
-    (read_adaptation gives the methods in folder order, "adapted" first: it gets the colour itself.)"""
+    kind's registry colour and a shade of it, never the same colour (the adapted one takes the
+    colour itself, whatever the order); the legend beside the data."""
     from matplotlib.colors import to_hex
 
     from decloco.controllers import CONTROLLERS
@@ -278,7 +278,7 @@ def test_the_curves_draw_each_method_in_its_kinds_colour_adapted_solid_and_scrat
 
     methods = read_adaptation(study)
     assert list(methods) == ["adapted", "scratch"] and {method.controller for method in methods.values()} == {"scn0"}
-    figure = adaptation_curves(methods)
+    figure = adaptation_curves(dict(reversed(methods.items())))  # scratch first: the adapted one still takes the colour
     lines = {line.get_label(): line for line in figure.axes[0].get_lines() if not line.get_label().startswith("_")}
     assert set(lines) == {"adapted", "scratch"}
     colours = {name: to_hex(line.get_color()) for name, line in lines.items()}

@@ -247,15 +247,18 @@ def section(methods: dict[str, Method], pairs: list[tuple[str, str]], ceiling: s
 
 def adaptation_curves(methods: dict[str, Method]):
     """Median dx over bodies against physics steps, one line per method in its controller's
-    registry colour (a second method of one kind in a shade of it, ``figures.series_colours``),
+    registry colour (an adapted method the colour itself, a search from scratch of the same kind a
+    shade of it, ``figures.series_colours``),
     adapted methods solid and searches from scratch dashed, each with its 95 % band shaded; the
     last point (a star) is the selected model, the best of several candidates, the others the
     centre. The legend sits beside the axes, outside the data."""
     from decloco.reporting.figures import new_axes, series_colours
 
     figure, axes = new_axes(7.5, 4.2)
-    colours = series_colours([method.controller for method in methods.values()])
-    for colour, (name, method) in zip(colours, methods.items()):
+    adapted_first = sorted(methods, key=lambda name: not methods[name].adapted)  # they take the kind's own colour
+    colours = dict(zip(adapted_first, series_colours([methods[name].controller for name in adapted_first])))
+    for name, method in methods.items():
+        colour = colours[name]
         budgets = sorted({steps for run in method.runs.values() for steps, _ in run.curve})
         points = [interval(list(method.at(budget).values())) for budget in budgets]
         x = np.array(budgets) / 1e6
