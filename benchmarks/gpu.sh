@@ -6,7 +6,7 @@
 # last part. From the repository root, one call per part while the machine stays warm:
 #     benchmarks/gpu.sh receive      a part (every part but the last): kept under $GPU_STORE
 #     benchmarks/gpu.sh all          the last part: install, then bench and fidelity (6 min at most)
-#     benchmarks/gpu.sh bench | fidelity | tests | install      one stage (install: the imports only)
+#     benchmarks/gpu.sh bench | fidelity | ladder | tests | install      one stage (install: the imports only)
 # Results go to $OUT (the device tool's folder) if set, else benchmarks/results/gpu-DATE/:
 #   install.log, devices.txt; bench: warp_bench.json (steps/s against batch size, spider, the C
 #   engine alongside at 254 worlds), warp_bench_nondeterministic.json (what bitwise repeatability
@@ -14,15 +14,17 @@
 #   training bodies); fidelity (benchmarks/warp_vs_c.py on micro-perturbed episodes):
 #   fidelity_models.json (the shipped models' dx quartiles on six bodies, 16 episodes, both
 #   backends), fidelity_random_BODY.json (64 random solutions' rank agreement between backends
-#   against the C engine's own between two seeds); tests: tests.log (the warp engine's tests).
+#   against the C engine's own between two seeds); ladder (issue 37's search physics on Warp):
+#   ladder_warp.json and ladder_c.json, each setting of benchmarks/search_cost.py against RK4 at
+#   1 ms on the same episodes, on Warp and on the C engine; tests: tests.log (the warp engine's tests).
 # Environment: GPU_PYTHON (python3), GPU_STORE (/tmp/decloco-gpu), GPU_DEVICE (cuda; `cpu`
 # rehearses every stage on Warp's CPU device at toy sizes, as docs/gpu.md does here),
 # GPU_INSTALL (1; 0: GPU_PYTHON has decloco and the wheels already, as the development venv).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 STAGE=${1:-all}
-case $STAGE in receive|install|all|bench|fidelity|tests) ;;
-    *) echo "usage: $0 [receive|install|all|bench|fidelity|tests]" >&2; exit 2 ;; esac
+case $STAGE in receive|install|all|bench|fidelity|ladder|tests) ;;
+    *) echo "usage: $0 [receive|install|all|bench|fidelity|ladder|tests]" >&2; exit 2 ;; esac
 PY=${GPU_PYTHON:-python3}
 STORE=${GPU_STORE:-/tmp/decloco-gpu}
 DEVICE=${GPU_DEVICE:-cuda}
@@ -78,9 +80,11 @@ cat "$OUT/devices.txt"
 if [[ $DEVICE == cuda ]]; then
     BATCHES=64,254,1016,4096,8192 NONDET=1016,4096 EPISODE_S=1 REPEATS=3 GENERATION="--batches 254 --seconds 6 --repeats 2"
     MODELS="--repeats 16" RANDOM_N="--solutions 64 --repeats 6" C_ENGINE=254 T=1
+    LADDER="--episodes 1016 --seconds 2 --rounds 3 --bodies spider,gecko" LADDER_C="--episodes 32 --seconds 2 --rounds 3 --bodies spider,gecko"
 else
     BATCHES=4,8 NONDET=4 EPISODE_S=0.05 REPEATS=1 GENERATION="--batches 4 --seconds 0.1 --repeats 1"
     MODELS="--repeats 2 --seconds 0.2 --bodies spider" RANDOM_N="--solutions 4 --repeats 2 --seconds 0.2" C_ENGINE=4 T=3
+    LADDER="--episodes 4 --seconds 0.1 --rounds 1 --bodies spider --rungs 0,1,4" LADDER_C=$LADDER
 fi
 
 if [[ $STAGE == tests ]]; then
@@ -113,5 +117,14 @@ if [[ $STAGE == all || $STAGE == fidelity ]]; then
             --device "$DEVICE" --out "$OUT/fidelity_random_$body.json" > "$OUT/fidelity_random_$body.log" 2>&1 || true
         tail -n 6 "$OUT/fidelity_random_$body.log"
     done
+fi
+if [[ $STAGE == ladder ]]; then  # not in `all`: the 15 minutes a session has go to bench and fidelity first
+    # shellcheck disable=SC2086
+    timeout $((240 * T)) "$PY" benchmarks/search_cost.py --backend warp --warp-device "$DEVICE" $LADDER \
+        --out "$OUT/ladder_warp.json" > "$OUT/ladder_warp.log" 2>&1 || true
+    tail -n 4 "$OUT/ladder_warp.log"
+    # shellcheck disable=SC2086
+    timeout $((120 * T)) "$PY" benchmarks/search_cost.py $LADDER_C --out "$OUT/ladder_c.json" > "$OUT/ladder_c.log" 2>&1 || true
+    tail -n 4 "$OUT/ladder_c.log"
 fi
 echo "results in $OUT"

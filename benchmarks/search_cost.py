@@ -17,6 +17,7 @@ steps/s over the open-loop rollout's on the same episodes, ``benchmark.time_pair
 (the lanes of a study run one thread each). Prints one JSON document::
 
     .venv/bin/python benchmarks/search_cost.py [--bodies spider,gecko] [--episodes 32] [--seconds 2]
+        [--rungs 0,1,2] [--backend warp --warp-device cuda]
 """
 
 from __future__ import annotations
@@ -74,23 +75,29 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--rungs", default="", help="the ladder's rungs to time, by number (0 first: RK4); default all")
+    parser.add_argument("--backend", default="mujoco", choices=("mujoco", "warp"),
+                        help="warp: the ladder on MuJoCo Warp (benchmarks/gpu.sh ladder), without the rollout limit")
+    parser.add_argument("--warp-device", default="cuda", choices=("cuda", "cpu"))
     parser.add_argument("--out", type=Path)
     args = parser.parse_args()
-    ladder = settings(args.seconds, args.rungs)
+    ladder = [replace(config, warp_device=args.warp_device) for config in settings(args.seconds, args.rungs)]
     rows = []
     for body in body_set(args.bodies):
         body_name = body.name
         for population, (controller, params) in populations(args.episodes, args.seed).items():
-            timed = physics_ladder(body, ladder, controller, params, threads=1, pairs=args.rounds)
+            timed = physics_ladder(body, ladder, controller, params, threads=1, pairs=args.rounds, backend=args.backend)
             for config, row in zip(ladder, timed):
-                limit = time_pairs(build_model(body, **config.model_options()), controller, params, threads=1,
-                                   pairs=3, config=config)
-                row.update(body=body_name, population=population, rollout_share=limit.ratio,
-                           contacts_per_step=limit.mean_contacts)
+                row.update(body=body_name, population=population, backend=args.backend,
+                           rollout_share=float("nan"), contacts_per_step=float("nan"))
+                if args.backend == "mujoco":  # MuJoCo's own open-loop rollout: the C engine's limit
+                    limit = time_pairs(build_model(body, **config.model_options()), controller, params, threads=1,
+                                       pairs=3, config=config)
+                    row.update(rollout_share=limit.ratio, contacts_per_step=limit.mean_contacts)
                 rows.append(row)
                 print(json.dumps({k: row[k] for k in ("body", "population", "physics", "simulated_s_per_core_s",
                                                        "vs_first", "rollout_share", "diverged")}), flush=True)
             document = {"episodes": args.episodes, "seconds": args.seconds, "rounds": args.rounds, "threads": 1,
+                "backend": args.backend,
                         "load_1min": os.getloadavg()[0], "rows": rows}
             if args.out:  # rewritten after every body and population: a stopped run keeps what it measured
                 args.out.write_text(json.dumps(document, indent=1) + "\n")

@@ -301,20 +301,21 @@ def batch_sweep(robots: list[RobotModel], config: SimulationConfig, worlds: list
 
 
 def physics_ladder(body, settings, controller: Controller, params: np.ndarray, *, threads: int,
-                   pairs: int = 3) -> list[dict]:
+                   pairs: int = 3, backend: str = "mujoco") -> list[dict]:
     """The same episodes (``params`` from rest on ``body``) under each of ``settings`` (their
     integrator, timestep and control period), timed in interleaved rounds: every round runs each
     setting once, so a burst of load on a shared machine hits all of them. One untimed run of
     each first. Per setting: its physics in words, its physics steps per episode, simulated seconds
     per core-second (episodes x seconds / (the median wall time x threads)), the wall times, the
     episodes that diverged, and ``vs_first``: the median over rounds of the first setting's wall
-    time over this one's (the first is the reference, RK4 at 1 ms for the ladder)."""
+    time over this one's (the first is the reference, RK4 at 1 ms for the ladder). backend: the
+    engine every setting runs on (``warp``: on each setting's ``warp_device``)."""
     from decloco.bodies import build_model
 
     if pairs < 1:
         raise UserError(f"the ladder needs at least 1 round, got {pairs}")
     params = np.atleast_2d(params)
-    engines = [make_engine([build_model(body, **config.model_options())], config, threads, backend="mujoco")
+    engines = [make_engine([build_model(body, **config.model_options())], config, threads, backend=backend)
                for config in settings]
     walls: list[list[float]] = [[] for _ in settings]
     diverged = []
