@@ -61,7 +61,6 @@ def train(name: str) -> None:
 
 def net_turns(controller, params, robots, config) -> list[dict]:
     """Per body: median dx, |xy| and |net turn| (degrees) over REPEATS perturbed RK4 episodes."""
-    from decloco.controllers.networks import heading
     from decloco.simulation import Engine
     from decloco.simulation.perturbation import episode_perturbations
 
@@ -70,10 +69,9 @@ def net_turns(controller, params, robots, config) -> list[dict]:
         for robot in robots:
             noise = episode_perturbations(robot.body.name, robot.num_hinges, config.num_controls, 1e-4, (SEED,),
                                           REPEATS, 1)
-            (episodes,) = engine.run(controller, np.tile(params, (REPEATS, 1)), record_states=True,
-                                     bodies=[robot.body.name], target_noise=[noise])
-            core = episodes.states[:, -1, 1:8]  # the state's time, then qpos: the core's x y z and w x y z
-            yaw = np.degrees(heading(np.concatenate([core[:, :3], core[:, 4:7], core[:, 3:4]], axis=1))[2])
+            (episodes,) = engine.run(controller, np.tile(params, (REPEATS, 1)), bodies=[robot.body.name],
+                                     target_noise=[noise])
+            yaw = np.degrees(episodes.net_turn)
             moved = episodes.core_end - episodes.core_start
             rows.append({"body": robot.body.name, "dx": float(np.median(moved[:, 0])),
                          "xy": float(np.median(np.hypot(moved[:, 0], moved[:, 1]))),

@@ -151,9 +151,31 @@ def test_lanes_split_every_body_and_its_options_the_same_way(spider):
         lanes = engine.run(controller, params, **options)
     assert [episodes.body_name for episodes in lanes] == ["gecko", "spider"]
     for one, split in zip(alone, lanes):
-        for name in ("targets", "core_start", "core_end", "diverged", "states"):
+        for name in ("targets", "core_start", "core_end", "diverged", "states", "heading_start", "heading_end"):
             np.testing.assert_array_equal(getattr(split, name), getattr(one, name))
     np.testing.assert_allclose(lanes[0].core_start[:, 0] - lanes[0].core_start[0, 0], np.arange(5))
+
+
+def test_the_net_turn_is_the_cores_heading_at_the_end_less_at_the_start(spider):
+    """Episodes started turned by α about the vertical (their core's quaternion) read α as their
+    start heading; each end heading is the yaw of the core's x axis in the recorded end state (by
+    scipy's rotation), and the net turn is their difference wrapped into (-π, π]."""
+    from scipy.spatial.transform import Rotation
+
+    controller = make_controller("decloco")
+    params = random_params(controller, 4, seed=8, scale=1.0)
+    alpha = np.array([0.0, 1.0, -2.5, 3.1])
+    start = np.tile(spider.initial_state(), (4, 1))
+    start[:, 4:8] = Rotation.from_euler("z", alpha[:, None]).as_quat(scalar_first=True)  # qpos: x y z, then w x y z
+    config = SimulationConfig(seconds=1.0)
+    with Engine([spider], config=config, threads=1) as engine:
+        (episodes,) = engine.run(controller, params, initial_states=[start], record_states=True)
+    np.testing.assert_allclose(episodes.heading_start, alpha, atol=1e-12)
+    x_axis = Rotation.from_quat(episodes.states[:, -1, 4:8], scalar_first=True).apply([1.0, 0.0, 0.0])
+    np.testing.assert_allclose(episodes.heading_end, np.arctan2(x_axis[:, 1], x_axis[:, 0]), atol=1e-12)
+    turn = episodes.heading_end - alpha
+    np.testing.assert_allclose(np.exp(1j * episodes.net_turn), np.exp(1j * turn), atol=1e-12)
+    assert np.all((-np.pi < episodes.net_turn) & (episodes.net_turn <= np.pi)) and np.abs(episodes.net_turn).max() > 0.01
 
 
 def test_a_failing_lane_fails_the_run_and_leaves_the_engine_usable(spider):

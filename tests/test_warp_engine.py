@@ -149,6 +149,8 @@ def test_first_control_periods_match_the_c_engine(spider, warp_engine):
     np.testing.assert_allclose(w.states[:, :, 4:8], c.states[:, :, 4:8], atol=5e-3)  # core quaternion
     np.testing.assert_allclose(w.core_end, c.core_end, atol=1e-3)
     np.testing.assert_array_equal(w.core_start, c.core_start)
+    np.testing.assert_array_equal(w.heading_start, c.heading_start)
+    np.testing.assert_allclose(w.heading_end, c.heading_end, atol=1e-2)  # the quaternions' 5e-3, as a yaw
     assert not w.diverged.any()
     assert w.states.shape == c.states.shape and w.targets.shape == (WORLDS, PERIODS.num_controls, 8)
 
@@ -207,6 +209,8 @@ def test_the_bench_sine_gait_runs_and_states_are_recorded_as_the_c_engine_does(s
     assert w.states.shape == c.states.shape == (WORLDS, PERIODS.num_controls + 1, 1 + spider.model.nq + spider.model.nv)
     np.testing.assert_allclose(w.states[0, :, 0], np.arange(PERIODS.num_controls + 1) * 0.017, atol=1e-6)
     np.testing.assert_array_equal(w.states[:, -1, 1:4], w.core_end)
+    from decloco.simulation.engine import core_heading
+    np.testing.assert_array_equal(core_heading(w.states[:, -1, 4:8]), w.heading_end)
 
 
 def test_the_factory_and_the_config_reach_the_warp_backend():

@@ -91,9 +91,10 @@ def record_episode(controller: Controller, params: np.ndarray, robot: RobotModel
         tiled = np.repeat(np.asarray(params, dtype=np.float64)[None], episodes, axis=0)
         recorded = engine.run(controller, tiled, record_states=True, **options)[0]
     pick = int(np.argsort(recorded.displacement_x, kind="stable")[(episodes - 1) // 2])
-    return BodyEpisodes(recorded.body_name, recorded.targets[pick:pick + 1], recorded.core_start[pick:pick + 1],
-                        recorded.core_end[pick:pick + 1], recorded.diverged[pick:pick + 1],
-                        recorded.states[pick:pick + 1])
+    one = slice(pick, pick + 1)
+    return BodyEpisodes(recorded.body_name, recorded.targets[one], recorded.core_start[one], recorded.core_end[one],
+                        recorded.diverged[one], recorded.states[one], recorded.heading_start[one],
+                        recorded.heading_end[one])
 
 
 class FrameRenderer:

@@ -31,6 +31,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
+from decloco import portable
 from decloco.bodies.geometry import HINGE_RANGE
 from decloco.bodies.layout import hinge_layout
 from decloco.bodies.mjcf import (CORE_SENSOR_SIZE, HINGE_SENSOR_SIZE, LINE_SEARCH_ITERATIONS, SOLVER_ITERATIONS,
@@ -123,6 +124,9 @@ class BodyEpisodes:
     diverged: (episodes,) True where the state went non-finite or MuJoCo reset it.
     states: (episodes x num_controls + 1 x nstate) full physics state at each control step
         and at the end, only when asked for (video, tests).
+    heading_start, heading_end: (episodes,) the core's heading (rad) at t = 0 and at the end:
+        the yaw of its x axis in the world's plane (``core_heading``); the start's at the end
+        where the episode diverged.
     """
 
     body_name: str
@@ -131,6 +135,8 @@ class BodyEpisodes:
     core_end: np.ndarray
     diverged: np.ndarray
     states: np.ndarray | None = None
+    heading_start: np.ndarray | None = None
+    heading_end: np.ndarray | None = None
 
     @property
     def displacement_x(self) -> np.ndarray:
@@ -139,6 +145,20 @@ class BodyEpisodes:
     @property
     def displacement_y(self) -> np.ndarray:
         return self.core_end[:, 1] - self.core_start[:, 1]
+
+    @property
+    def net_turn(self) -> np.ndarray:
+        """(episodes,) how far the core turned about the vertical over the episode (rad, in
+        (-π, π], counter-clockwise positive): its end heading less its start heading."""
+        turn = self.heading_end - self.heading_start
+        return turn - 2.0 * np.pi * np.ceil((turn - np.pi) / (2.0 * np.pi))
+
+
+def core_heading(quaternion: np.ndarray) -> np.ndarray:
+    """(episodes,) the heading (rad) of cores whose quaternions (episodes x 4) are MuJoCo's
+    [w, x, y, z]: the yaw of the core's x axis in the world's plane."""
+    w, x, y, z = quaternion[:, 0], quaternion[:, 1], quaternion[:, 2], quaternion[:, 3]
+    return portable.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def _at_period(controller, config: SimulationConfig):
@@ -311,6 +331,7 @@ class Engine:
         state = np.tile(rest_state, (episodes, 1)) if start is None else np.array(start, dtype=np.float64)
         sensors = np.tile(rest_sensors, (episodes, 1)) if start is None else _sensors_at(model, state)
         core_start = state[:, 1:4].copy()  # state = [time, qpos (free joint x y z first), ...]
+        heading_start = core_heading(state[:, 4:8])
         models = [model] * episodes
         warmstart = np.zeros((episodes, model.nv))
         qvel = slice(1 + model.nq, 1 + model.nq + model.nv)  # state = [time, qpos, qvel, ...]
@@ -369,7 +390,10 @@ class Engine:
             states[:, controls] = state
         core_end = state[:, 1:4].copy()
         core_end[diverged] = core_start[diverged]
-        return BodyEpisodes(robot.body.name, targets, core_start, core_end, diverged, states)
+        heading_end = core_heading(state[:, 4:8])  # qpos: the core's x y z, then its quaternion w x y z
+        heading_end[diverged] = heading_start[diverged]
+        return BodyEpisodes(robot.body.name, targets, core_start, core_end, diverged, states, heading_start,
+                            heading_end)
 
 
 class _LaneStopped(Exception):
@@ -381,10 +405,10 @@ def _joined(parts: list[BodyEpisodes]) -> BodyEpisodes:
     if len(parts) == 1:
         return parts[0]
     states = None if parts[0].states is None else np.concatenate([p.states for p in parts])
-    return BodyEpisodes(
-        parts[0].body_name, *(np.concatenate([getattr(p, name) for p in parts])
-                              for name in ("targets", "core_start", "core_end", "diverged")), states,
-    )
+    targets, core_start, core_end, diverged = (np.concatenate([getattr(p, name) for p in parts])
+                                               for name in ("targets", "core_start", "core_end", "diverged"))
+    return BodyEpisodes(parts[0].body_name, targets, core_start, core_end, diverged, states,
+                        *(np.concatenate([getattr(p, name) for p in parts]) for name in ("heading_start", "heading_end")))
 
 
 def _initial_readings(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:

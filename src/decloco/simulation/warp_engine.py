@@ -36,7 +36,8 @@ from decloco.bodies.mjcf import CORE_SENSOR_SIZE, HINGE_SENSOR_SIZE, RobotModel
 from decloco.bodies.layout import hinge_layout
 from decloco.controllers.networks import Controller, Observation
 from decloco.errors import UserError
-from decloco.simulation.engine import WARP_DEVICES, BodyEpisodes, SimulationConfig, _at_period, check_compiled
+from decloco.simulation.engine import (WARP_DEVICES, BodyEpisodes, SimulationConfig, _at_period, check_compiled,
+                                      core_heading)
 
 DEVICES = WARP_DEVICES
 # MuJoCo resets a state whose entries pass this (mjMAXVAL); Warp does not, so we check.
@@ -311,9 +312,13 @@ class _WarpBody:
         core_start_host = start[:, 1:4].copy()
         core_end = qpos[:, 0:3].to(torch.float64).cpu().numpy()
         core_end[diverged_host] = core_start_host[diverged_host]
+        heading_start = core_heading(start[:, 4:8])
+        heading_end = core_heading(qpos[:, 3:7].to(torch.float64).cpu().numpy())
+        heading_end[diverged_host] = heading_start[diverged_host]
         return BodyEpisodes(
             robot.body.name, targets.to(torch.float64).cpu().numpy(), core_start_host, core_end, diverged_host,
-            None if states is None else torch.stack(states, dim=1).to(torch.float64).numpy(),
+            None if states is None else torch.stack(states, dim=1).to(torch.float64).numpy(), heading_start,
+            heading_end,
         )
 
     def _broken(self, data, qpos: torch.Tensor, qvel: torch.Tensor) -> torch.Tensor:
