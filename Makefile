@@ -12,7 +12,9 @@ UV := uv==0.13.15
 # torch first, by pip: pip reads every find-links and index of its configuration (pip.conf and
 # PIP_*), where a local CPU build of the lock's torch lies; uv reads none of pip.conf and could
 # fetch the registry's CUDA build instead. Then uv installs the rest of the lock about ten times
-# faster than pip would (the same packages); where uv cannot be had or fails, pip installs it.
+# faster than pip would (the same packages), compiling their bytecode as pip does (without it,
+# where PYTHONDONTWRITEBYTECODE is set, every process compiles torch, Ray and MLflow again: twice
+# the import time); where uv cannot be had or fails, pip installs it.
 FIND_LINKS = $(if $(PIP_FIND_LINKS),$(subst $() ,$(comma),$(strip $(PIP_FIND_LINKS))))
 comma := ,
 
@@ -22,7 +24,7 @@ $(STAMP): pyproject.toml constraints.txt
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -c constraints.txt torch
 	( $(BIN)/python -m pip install --quiet '$(UV)' && \
-	  UV_FIND_LINKS='$(FIND_LINKS)' $(BIN)/uv pip install --quiet -p $(BIN)/python -c constraints.txt \
+	  UV_FIND_LINKS='$(FIND_LINKS)' $(BIN)/uv pip install --quiet --compile-bytecode -p $(BIN)/python -c constraints.txt \
 	    -e '.[test,warp,docs,trackers]' ) || \
 	  $(BIN)/python -m pip install --quiet -c constraints.txt -e '.[test,warp,docs,trackers]'
 	touch $(STAMP)
