@@ -255,11 +255,17 @@ class WaveSCN(SCN):
         return _consecutive(("w", self.input_size), ("b", 1), ("amplitude", s), ("frequency", s), ("phase", s),
                             ("wave", 3 * s), ("gain", 3 * s))
 
+    def describe(self, layout: HingeLayout) -> np.ndarray:
+        """(H x D) what each hinge's phase shift and gain read: its rest position (D = 3, in units
+        of POSITION_SCALE); a kind that describes its hinges otherwise overrides this."""
+        return layout.position / POSITION_SCALE
+
     def prepare(self, params, layout, num_controls):
         """The Fourier term now differs per hinge: (episodes x num_controls x hinges)."""
         parts = self.split(params)
-        place = layout.position / POSITION_SCALE  # (H, 3)
-        gain = 1.0 + portable.contract("esk,hk->esh", parts["gain"].reshape(-1, self.sinusoids, 3), place)
+        place = self.describe(layout)  # (H, D)
+        gain = 1.0 + portable.contract("esk,hk->esh", parts["gain"].reshape(-1, self.sinusoids, place.shape[1]),
+                                       place)
         fourier = self.travelling(parts, place, parts["amplitude"][:, :, None] * gain, num_controls)
         return {"inputs": input_indices(layout, self.neighbours), "w": parts["w"][:, :, None].copy(),
                 "b": parts["b"], "fourier": fourier}, {}
@@ -299,10 +305,14 @@ GLOBAL_SIZE = 8  # the core's velocity in its heading frame (3), angular velocit
 
 def heading(core, xp=np):
     """(cos ψ, sin ψ), each (E,): the core's heading ψ, the yaw of its x axis in the world plane."""
-    qx, qy, qz, qw = core[:, 3], core[:, 4], core[:, 5], core[:, 6]
-    yaw = portable.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz), xp)
+    yaw = yaw_of(core[:, 3], core[:, 4], core[:, 5], core[:, 6], xp)
     sin, cos = portable.sincos(yaw, xp)
     return cos, sin, yaw
+
+
+def yaw_of(qx, qy, qz, qw, xp=np):
+    """The yaw (rad) of the x axis of bodies with unit quaternions (qx, qy, qz, qw), in the world plane."""
+    return portable.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz), xp)
 
 
 def in_heading_frame(observation: Observation, xp=np):

@@ -28,8 +28,7 @@ import numpy as np
 from decloco import portable
 from decloco.bodies.geometry import HINGE_RANGE
 from decloco.bodies.layout import HingeLayout
-from decloco.controllers.networks import (Controller, WaveSCN, _consecutive, gathered, in_heading_frame,
-                                          input_indices, read_out)
+from decloco.controllers.networks import Controller, WaveSCN, _consecutive, gathered, in_heading_frame, read_out
 
 DESCRIPTION_SIZE = 6  # d_j: rest position over the body's size (3), joint axis (3), both in the core's frame
 FEEDBACK_SIZE = DESCRIPTION_SIZE + 1  # (1, d_j): what the core's state reaches a hinge through
@@ -74,18 +73,18 @@ class UrmaWave(WaveSCN):
                             ("amplitude", s), ("frequency", s), ("phase", s), ("wave", DESCRIPTION_SIZE * s),
                             ("gain", DESCRIPTION_SIZE * s))
 
+    def describe(self, layout):
+        """The wave's phase and gain read d_j (``description``) instead of the rest position."""
+        return description(layout)
+
     def prepare(self, params, layout, num_controls):
-        parts = self.split(params)
-        place = description(layout)  # (H, 6)
-        gain = 1.0 + portable.contract("esk,hk->esh", parts["gain"].reshape(-1, self.sinusoids, DESCRIPTION_SIZE),
-                                       place)
-        fourier = self.travelling(parts, place, parts["amplitude"][:, :, None] * gain, num_controls)
+        prepared, state = super().prepare(params, layout, num_controls)
+        place = self.describe(layout)
         # (1, d_j)ᵀ U: (E x H x 9), what each hinge makes of the core's body-frame state
         reads = np.concatenate([np.ones((len(place), 1)), place], axis=1)
-        feedback = portable.contract("ekg,hk->ehg", parts["u"].reshape(-1, FEEDBACK_SIZE, BODY_FRAME_SIZE), reads)
-        return {"inputs": input_indices(layout, self.neighbours), "w": parts["w"][:, :, None].copy(),
-                "b": parts["b"], "fourier": fourier, "feedback": feedback,
-                "size": np.array([body_size(layout)])}, {}
+        u = self.split(params)["u"].reshape(-1, FEEDBACK_SIZE, BODY_FRAME_SIZE)
+        return {**prepared, "feedback": portable.contract("ekg,hk->ehg", u, reads),
+                "size": np.array([body_size(layout)])}, state
 
     # It reads every pose in the core's heading frame and the core's state in its own frame, both
     # turning with the body: adaptation has no world frame of it to turn.

@@ -79,7 +79,8 @@ class LocomotionProblem(Problem):
         self.threads = int(threads)
         self._engine: EpisodeEngine | None = None
         self._engine_bodies: tuple[str, ...] | None = None  # the bodies the engine was built for (None: the pool)
-        self._robots: dict = {}  # a large pool's compiled models by body name, the most recent last
+        self._robots: dict | None = {}  # a large pool's compiled models by body name, the most recent last
+        self._by_name = {body.name: body for body in self.bodies}
         super().__init__(
             "max",
             solution_length=controller.num_params if space is None else space.size,
@@ -102,7 +103,7 @@ class LocomotionProblem(Problem):
     @property
     def _nonserialized_attribs(self) -> list[str]:
         # The engine (MuJoCo models, thread pool) is built where the problem evaluates, not shipped.
-        return [*super()._nonserialized_attribs, "_engine", "_robots", "_by_name"]
+        return [*super()._nonserialized_attribs, "_engine", "_robots"]
 
     def set_plan(self, plan: GenerationPlan) -> None:
         """Evaluate the next batches on ``plan``'s bodies (``slots`` of the pool's names)."""
@@ -149,18 +150,12 @@ class LocomotionProblem(Problem):
 
     def _robot(self, name: str):
         """A large pool's body ``name`` compiled, from the models of the last ``KEPT_PLANS`` plans."""
-        robots = getattr(self, "_robots", None)
-        if robots is None:  # a problem unpickled on a Ray actor
-            robots = self._robots = {}
-        robot = robots.pop(name, None)
-        if robot is None:
-            by_name = getattr(self, "_by_name", None)
-            if by_name is None:
-                by_name = self._by_name = {body.name: body for body in self.bodies}
-            robot = build_model(by_name[name], **self.simulation.model_options())
-        robots[name] = robot  # the most recent last
-        while len(robots) > KEPT_PLANS * self.slots:
-            robots.pop(next(iter(robots)))
+        if self._robots is None:  # a copy (a Ray actor's): EvoTorch ships none of them
+            self._robots = {}
+        robot = self._robots.pop(name, None) or build_model(self._by_name[name], **self.simulation.model_options())
+        self._robots[name] = robot  # the most recent last
+        while len(self._robots) > KEPT_PLANS * self.slots:
+            self._robots.pop(next(iter(self._robots)))
         return robot
 
     def close(self) -> None:

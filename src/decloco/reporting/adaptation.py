@@ -274,5 +274,7 @@ def adaptation_curves(methods: dict[str, Method]):
 
 
 def curves_figure(methods: dict[str, Method], path: str | Path) -> None:
-    """``adaptation_curves`` written to ``path`` (PNG)."""
-    adaptation_curves(methods).savefig(path, dpi=120)
+    """``adaptation_curves`` written to ``path`` (PNG, atomically: ``figures.save_figure``)."""
+    from decloco.reporting.figures import save_figure
+
+    save_figure(adaptation_curves(methods), path, formats=("png",), dpi=120)

@@ -31,12 +31,11 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from decloco import portable
 from decloco.bodies.geometry import HINGE_RANGE
 from decloco.bodies.layout import hinge_layout
 from decloco.bodies.mjcf import (CORE_SENSOR_SIZE, HINGE_SENSOR_SIZE, LINE_SEARCH_ITERATIONS, SOLVER_ITERATIONS,
                                  TIMESTEP, RobotModel, compiled_physics)
-from decloco.controllers.networks import STATE_SIZE, Controller, Observation
+from decloco.controllers.networks import STATE_SIZE, Controller, Observation, yaw_of
 
 WARP_DEVICES = ("cuda", "cpu")  # MuJoCo Warp's devices: the first GPU, or its CPU device for tests
 FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
@@ -78,9 +77,7 @@ class SimulationConfig:
 
     def model_options(self) -> dict:
         """What ``build_model`` needs to compile a body for these episodes."""
-        return {"torque_limited": self.torque_limited, "integrator": self.integrator, "timestep": self.timestep,
-                "iterations": self.iterations, "ls_iterations": self.ls_iterations, "cone": self.cone,
-                "collisions": self.collisions}
+        return {"torque_limited": self.torque_limited, **{name: getattr(self, name) for name in PHYSICS}}
 
     @property
     def physics(self) -> str:
@@ -157,8 +154,7 @@ class BodyEpisodes:
 def core_heading(quaternion: np.ndarray) -> np.ndarray:
     """(episodes,) the heading (rad) of cores whose quaternions (episodes x 4) are MuJoCo's
     [w, x, y, z]: the yaw of the core's x axis in the world's plane."""
-    w, x, y, z = quaternion[:, 0], quaternion[:, 1], quaternion[:, 2], quaternion[:, 3]
-    return portable.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return yaw_of(quaternion[:, 1], quaternion[:, 2], quaternion[:, 3], quaternion[:, 0])
 
 
 def _at_period(controller, config: SimulationConfig):
@@ -173,13 +169,12 @@ def _at_period(controller, config: SimulationConfig):
 def check_compiled(robots: Sequence[RobotModel], config: SimulationConfig) -> None:
     """ValueError unless every robot was compiled with ``config``'s physics (its integrator,
     timestep and solver settings): an engine never steps other physics than its episodes name."""
-    wanted = {name: value for name, value in config.model_options().items() if name != "torque_limited"}
     for robot in robots:
         compiled = compiled_physics(robot.model)
-        for name, value in wanted.items():
-            if compiled[name] != value:
+        for name in PHYSICS:
+            if compiled[name] != getattr(config, name):
                 raise ValueError(f"{robot.body.name} was compiled with {name} {compiled[name]}, "
-                                 f"the episodes need {value}")
+                                 f"the episodes need {getattr(config, name)}")
 
 
 def default_threads() -> int:
@@ -405,10 +400,9 @@ def _joined(parts: list[BodyEpisodes]) -> BodyEpisodes:
     if len(parts) == 1:
         return parts[0]
     states = None if parts[0].states is None else np.concatenate([p.states for p in parts])
-    targets, core_start, core_end, diverged = (np.concatenate([getattr(p, name) for p in parts])
-                                               for name in ("targets", "core_start", "core_end", "diverged"))
-    return BodyEpisodes(parts[0].body_name, targets, core_start, core_end, diverged, states,
-                        *(np.concatenate([getattr(p, name) for p in parts]) for name in ("heading_start", "heading_end")))
+    arrays = {name: np.concatenate([getattr(p, name) for p in parts])
+              for name in ("targets", "core_start", "core_end", "diverged", "heading_start", "heading_end")}
+    return BodyEpisodes(parts[0].body_name, states=states, **arrays)
 
 
 def _initial_readings(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
