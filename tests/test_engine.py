@@ -176,6 +176,13 @@ def test_the_net_turn_is_the_cores_heading_at_the_end_less_at_the_start(spider):
     turn = episodes.heading_end - alpha
     np.testing.assert_allclose(np.exp(1j * episodes.net_turn), np.exp(1j * turn), atol=1e-12)
     assert np.all((-np.pi < episodes.net_turn) & (episodes.net_turn <= np.pi)) and np.abs(episodes.net_turn).max() > 0.01
+    # across ±π: a core that turned 0.28 rad past the back reads 0.28, not -6.0
+    # (a half turn reads +π, the end of (-π, π] it lies in)
+    crossing = dataclasses.replace(episodes, heading_start=np.array([3.0, -3.0, 0.5, np.pi]),
+                                   heading_end=np.array([-3.0, 3.0, 0.2, -np.pi]))
+    np.testing.assert_allclose(crossing.net_turn, [2 * np.pi - 6.0, 6.0 - 2 * np.pi, -0.3, 0.0], atol=1e-12)
+    half = dataclasses.replace(episodes, heading_start=np.array([-np.pi / 2, 0.0]), heading_end=np.array([np.pi / 2, np.pi]))
+    np.testing.assert_allclose(half.net_turn, [np.pi, np.pi], atol=0)
 
 
 def test_a_failing_lane_fails_the_run_and_leaves_the_engine_usable(spider):

@@ -204,6 +204,9 @@ def test_a_copy_of_a_problem_on_a_large_pool_compiles_its_own_plan_and_evaluates
         problem.set_plan(GenerationPlan(("snake", "gecko")))
         batch = problem.generate_batch(4)
         problem.evaluate(batch)
+        engine = problem._engine
+        problem.evaluate(problem.generate_batch(2))
+        assert problem._engine is engine  # the same plan: the same engine
         remote = copy.deepcopy(problem)
         assert remote._engine is None and not remote._robots
         again = remote.generate_batch(4)
