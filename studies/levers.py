@@ -7,7 +7,17 @@ training bodies; every centre check and the final selection on RK4. Runs:
 
 - ``wave-forward``: the baseline at this budget (the wave, paying dx);
 - ``wave-straight``: the fitness that pays for walking straight, D = w_d (dx - |dy|);
-- ``urma-straight``: URMA's hinge descriptions and the core's body-frame state, paying straight.
+- ``urma-straight``: URMA's hinge descriptions and the core's body-frame state, paying straight;
+- ``wave-fresh-straight``: the wave paying straight, on four bodies drawn fresh every generation
+  from ``mirrored:generated:400:3`` (400 generated bodies, each beside its left-right mirror; a
+  generator seed that is neither the development set's nor the held-out set's), at the same
+  episodes per generation as the four fixed bodies.
+
+The first ``urma-straight`` (commit 2719444) read the core's angular velocity unscaled and did not
+learn on its own training bodies (docs/fitness-study.md §12 keeps its numbers); ``urma`` now reads
+it in units of 10 rad/s, and its run was trained again under the same name. The second round
+(``urma-straight`` again and ``wave-fresh-straight``) is judged by the same rule against the same
+baseline, written before its runs (2026-12-22, session 24).
 
 Measured on the development set ``generated:20:5`` (never the held-out set), 8 micro-perturbed
 RK4 episodes of 6 s per body (seed 0): each body's median dx, median |xy| and median net turn
@@ -36,24 +46,26 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent / "levers"
 DECLOCO = str(Path(sys.executable).with_name("decloco"))
 DEV_SET, REPEATS, SEED, GENERATIONS = "generated:20:5", 8, 0, 60
-RUNS = {  # name -> (controller, fitness distance)
-    "wave-forward": ("wave", "forward"),
-    "wave-straight": ("wave", "straight"),
-    "urma-straight": ("urma", "straight"),
+RUNS = {  # name -> (controller, fitness distance, [run] settings beside the base config's)
+    "wave-forward": ("wave", "forward", ""),
+    "wave-straight": ("wave", "straight", ""),
+    "urma-straight": ("urma", "straight", ""),
+    "wave-fresh-straight": ("wave", "straight", 'bodies = ["mirrored:generated:400:3"]\nbodies_per_generation = 4\n'),
 }
-LANES = {"A": ("wave-straight", "wave-forward"), "B": ("urma-straight",)}
+LANES = {"A": ("wave-straight", "wave-forward"), "B": ("urma-straight",), "C": ("wave-fresh-straight",)}
 
 
 def train(name: str) -> None:
-    controller, distance = RUNS[name]
+    controller, distance, run_settings = RUNS[name]
     folder = ROOT / f"{name}-s{SEED}"
     if (folder / "checkpoint.pkl").is_file():
         command = [DECLOCO, "train", "--resume", str(folder), "--threads", "1"]
     else:
         ROOT.mkdir(parents=True, exist_ok=True)
-        config = ROOT / f"{distance}.toml"
+        config = ROOT / (f"{name}.toml" if run_settings else f"{distance}.toml")
         base = (Path(__file__).resolve().parent / "configs" / "opt-snes-implicitfast.toml").read_text()
-        config.write_text(base + f'\n[fitness]\ndistance = "{distance}"\n')
+        assert base.count("[run]\n") == 1
+        config.write_text(base.replace("[run]\n", "[run]\n" + run_settings) + f'\n[fitness]\ndistance = "{distance}"\n')
         command = [DECLOCO, "train", "--preset", "study", "--config", str(config), "--controller", controller,
                    "--seed", str(SEED), "--generations", str(GENERATIONS), "--threads", "1", "--out", str(folder)]
     subprocess.run(command, check=True)

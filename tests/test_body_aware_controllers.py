@@ -372,8 +372,8 @@ def test_urma_targets_equal_a_hand_computation():
         amp, omega, phase = p[99:115], p[115:131], p[131:147]
         k, m = p[147:243].reshape(16, 6), p[243:339].reshape(16, 6)
         core = Rotation.from_quat(seen.core[e, 3:])
-        g = np.concatenate([core.inv().apply(seen.core_velocity[e, :3]), seen.core_velocity[e, 3:],
-                            core.inv().apply([0.0, 0.0, -1.0])])
+        g = np.concatenate([core.inv().apply(seen.core_velocity[e, :3]), seen.core_velocity[e, 3:] / 10,
+                            core.inv().apply([0.0, 0.0, -1.0])])  # the angular velocity in units of 10 rad/s
         psi = np.arctan2(*core.apply([1.0, 0.0, 0.0])[[1, 0]])  # the heading: the core's x axis in the plane
         heading = Rotation.from_euler("z", psi)
         local = np.concatenate([heading.inv().apply(seen.hinges[e, :, :3] - seen.core[e, :3]) / rho,

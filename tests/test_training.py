@@ -119,6 +119,27 @@ def test_a_config_file_overrides_only_the_keys_it_names(tmp_path):
     assert config.run.popsize == smoke.run.popsize and config.simulation == smoke.simulation
 
 
+def test_run_bodies_take_mirrored_tokens_and_record_what_they_mirror_by_absolute_path(tmp_path, monkeypatch):
+    """``mirrored:TOKEN`` and ``NAME-mirror`` are body-set tokens in ``[run] bodies`` as on the
+    command line; a file or folder inside them is recorded by absolute path, so a resumed run
+    finds it from anywhere (they were once taken for file names and refused)."""
+    from decloco.bodies import generate_bodies
+    from decloco.bodies.generator import write_body_files
+
+    folder = tmp_path / "mine"
+    write_body_files(generate_bodies(1, 4), folder)  # one body file, gen-4-0000.json
+    monkeypatch.chdir(tmp_path)
+    config = load_config(preset="smoke", overrides={"run": {"bodies": [
+        "mirrored:generated:3:2", "spider-mirror", "mirrored:mine", "mirrored:gecko"]}})
+    assert config.run.bodies == ("mirrored:generated:3:2", "spider-mirror", f"mirrored:{folder}", "mirrored:gecko")
+    names = [body.name for body in config.bodies()]
+    assert names[:6] == ["gen-2-0000", "gen-2-0000-mirror", "gen-2-0001", "gen-2-0001-mirror", "gen-2-0002",
+                         "gen-2-0002-mirror"]
+    assert names[6:] == ["spider-mirror", "gen-4-0000", "gen-4-0000-mirror", "gecko", "gecko-mirror"]
+    monkeypatch.chdir(folder)  # read back elsewhere: the same bodies
+    assert [body.name for body in config_from_dict(tomllib.loads(config.to_toml())).bodies()] == names
+
+
 def test_scn0_always_has_no_neighbours():
     config = load_config(preset="smoke", overrides={"run": {"controller": "scn0"}})
     assert config.run.neighbours == 0 and config.controller().num_params == 56

@@ -13,6 +13,11 @@ reading the trunk's state in its own frame. This kind does both for the travelli
 - g, the core's state in the core's own frame (``body_frame``): its linear velocity, its angular
   velocity (the yaw rate among it) and gravity, enters every hinge through (1, d_j)ᵀ U g: a
   part every hinge shares, and a part that depends on where the hinge sits and how it bends.
+  The angular velocity is read in units of 10 rad/s (``READ_SCALE``): a flailing core turns at a
+  few rad/s, and read unscaled at the search's initial spread (about 0.14 per parameter) it gave
+  each hinge about a quarter radian of target per rad/s, enough to saturate the hinges and feed
+  the flailing back (docs/fitness-study.md §12); scaled, every part of g starts at the size of
+  the other inputs, a few tenths.
 
 target_j = clip(w·x̃_j + (1, d_j)ᵀ U g + b + Σ_i A_i (1 + m_i·d_j) sin(ω_i t + φ_i + k_i·d_j), ±range).
 Nothing is carried between steps.
@@ -33,6 +38,8 @@ from decloco.controllers.networks import Controller, WaveSCN, _consecutive, gath
 DESCRIPTION_SIZE = 6  # d_j: rest position over the body's size (3), joint axis (3), both in the core's frame
 FEEDBACK_SIZE = DESCRIPTION_SIZE + 1  # (1, d_j): what the core's state reaches a hinge through
 BODY_FRAME_SIZE = 9  # g: the core's linear velocity (3), angular velocity (3) and gravity (3), in the core's frame
+# g as the controller reads it: m/s, rad/s over 10, and gravity's unit vector (module docstring)
+READ_SCALE = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1, 1.0, 1.0, 1.0])
 
 
 def body_size(layout: HingeLayout) -> float:
@@ -83,7 +90,8 @@ class UrmaWave(WaveSCN):
         # (1, d_j)ᵀ U: (E x H x 9), what each hinge makes of the core's body-frame state
         reads = np.concatenate([np.ones((len(place), 1)), place], axis=1)
         u = self.split(params)["u"].reshape(-1, FEEDBACK_SIZE, BODY_FRAME_SIZE)
-        return {**prepared, "feedback": portable.contract("ekg,hk->ehg", u, reads),
+        # READ_SCALE folded into U's columns: the same as scaling g at every step, once
+        return {**prepared, "feedback": portable.contract("ekg,hk->ehg", u, reads) * READ_SCALE,
                 "size": np.array([body_size(layout)])}, state
 
     # It reads every pose in the core's heading frame and the core's state in its own frame, both

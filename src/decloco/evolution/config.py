@@ -37,7 +37,8 @@ from typing import Any
 import numpy as np
 
 from decloco.bodies import Body, body_set, standard_names
-from decloco.bodies.sets import GENERATED_BODY, KEYWORDS as SET_KEYWORDS
+from decloco.bodies.sets import GENERATED_BODY, KEYWORDS as SET_KEYWORDS, MIRRORED as SET_MIRRORED
+from decloco.bodies.tree import MIRROR_SUFFIX
 from decloco.bodies.mjcf import COLLISIONS, CONES, INTEGRATORS
 from decloco.controllers import Controller, controller_kind, controller_names, make_controller
 from decloco.controllers.adaptation import SPACES, SearchSpace, search_space
@@ -462,12 +463,20 @@ def _checked_bodies(names: tuple[str, ...]) -> tuple[str, ...]:
         body_set(",".join(names))  # checked as typed, so an error names what the user wrote
     except UserError as error:
         raise UserError(f"[run] bodies: {error}") from None
-    return tuple(name if _is_set_token(name) else str(Path(name).resolve()) for name in names)
+    return tuple(_recorded(name) for name in names)
 
 
-def _is_set_token(name: str) -> bool:
-    return (name in standard_names() or name in SET_KEYWORDS or name.startswith("-")
-            or name.startswith("generated:") or (GENERATED_BODY.fullmatch(name) is not None and not Path(name).exists()))
+def _recorded(name: str) -> str:
+    """A ``[run] bodies`` entry as the run records it: a set token as typed, a file or folder by
+    absolute path, ``mirrored:TOKEN`` and ``NAME-mirror`` with what they mirror recorded so."""
+    if name.startswith(SET_MIRRORED):
+        return SET_MIRRORED + _recorded(name[len(SET_MIRRORED):])
+    if name.endswith(MIRROR_SUFFIX) and not Path(name).exists():
+        return _recorded(name[:-len(MIRROR_SUFFIX)]) + MIRROR_SUFFIX
+    if (name in standard_names() or name in SET_KEYWORDS or name.startswith("-") or name.startswith("generated:")
+            or (GENERATED_BODY.fullmatch(name) is not None and not Path(name).exists())):
+        return name
+    return str(Path(name).resolve())
 
 
 def dumps_toml(data: dict[str, dict[str, Any]]) -> str:
