@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -163,3 +165,81 @@ def test_a_specialist_gap_is_a_difference_of_seed_means_with_its_interval():
 def test_a_group_beats_the_reference_when_the_interval_of_its_probability_of_improvement_clears_one_half(
         low, high, verdict):
     assert improvement_verdict(Interval(0.6, low, high)) == verdict
+
+
+def _transfer_group(name: str, per_seed: list[list[float]]) -> Group:
+    """A group whose seeds moved each held-out body the given median dx."""
+    def body(dx):
+        return SimpleNamespace(median=lambda term: np.array([dx]))
+    runs = [SimpleNamespace(transfer=SimpleNamespace(group=lambda which, row=row: [body(dx) for dx in row]))
+            for row in per_seed]
+    return Group(name, "generalist", name, "", runs)
+
+
+def test_a_one_seed_group_gets_an_interval_over_bodies_but_no_verdict_against_the_reference():
+    """Issue 39: a comparison resting on one seed reads "untested (one seed)" with its numbers."""
+    from decloco.reporting.claims import transfer_aggregates
+    from decloco.reporting.statistics import ONE_SEED
+
+    low, high = [[0.0, 0.1, 0.0, 0.1, 0.0, 0.1]] * 2, [[0.5, 0.6, 0.5, 0.6, 0.5, 0.6]]
+    groups = [_transfer_group("decloco", low), _transfer_group("two", high * 2), _transfer_group("one", high)]
+    study = Study("t", "m", "decloco", groups, list(SIX))
+    reference, rows = transfer_aggregates(study)
+    verdicts = {row.group: (row.verdict, row.improvement) for row in rows}
+    assert reference == "decloco" and verdicts["decloco"] == ("", None)
+    assert verdicts["two"][0] == "better" and verdicts["two"][1].value == 1.0
+    assert verdicts["one"][0] == ONE_SEED and verdicts["one"][1].value == 1.0 and verdicts["one"][1].defined
+
+
+# --- the committed study's verdicts, before and after the library's bootstrap -------------------------
+
+ROOT = Path(__file__).resolve().parent.parent
+# Verdicts an interval decided before that the regenerated page decides otherwise: label -> why.
+CHANGED: dict[str, str] = {
+    "The SCN beats the MLP": "holds -> undecided: the same difference, +0.044 m over 3 and 3 seeds; the hand-written "
+                             "resampling's interval [+0.004, +0.086] cleared 0 by 4 mm, scipy.stats.bootstrap's draws "
+                             "give [-0.002, +0.091]: with 3 seeds a side the interval's end moves with the draws, so "
+                             "the claim sat on its threshold",
+}
+
+
+def verdict_lines(text: str) -> dict[str, str]:
+    """label -> verdict word of every bullet of a report page that gives an interval and a bold
+    verdict: "- A − B: +0.041 m [+0.006, +0.083]: **carries better**." is labelled "A − B", and a
+    claim "- *It transfers ...* (rule: ...): **does not hold**; ..." by its italic statement."""
+    found = {}
+    for line in text.splitlines():
+        verdict = re.search(r"\*\*([^*]+)\*\*", line)
+        if not line.startswith("- ") or "[" not in line or verdict is None:
+            continue
+        claim = re.match(r"- \*([^*]+)\*", line)
+        label = claim.group(1) if claim else re.split(r"\s[+−-]?\d", line[2:], maxsplit=1)[0].rstrip(": ")
+        found[label] = verdict.group(1)
+    return found
+
+
+def test_verdict_lines_are_read_by_their_labels():
+    page = ("- wave-four − decloco: +0.041 m [+0.006, +0.083]: **carries better**.\n"
+            "- decloco: decloco-generated − decloco +0.055 m [+0.028, +0.073]: **transfers better**.\n"
+            "- *The SCN beats the MLP* (rule: above 0): **holds**; difference +0.044 m [+0.004, +0.086].\n"
+            "- steer-four − decloco: +0.034 m (one seed: no interval): **untested (one seed)**.\n"
+            "| not a bullet [1] | **x** |\n")
+    assert verdict_lines(page) == {"wave-four − decloco": "carries better",
+                                   "decloco: decloco-generated − decloco": "transfers better",
+                                   "The SCN beats the MLP": "holds"}
+
+
+def test_the_committed_studys_verdicts_are_unchanged_where_an_interval_decided_them():
+    """Every verdict an interval decided on the page the hand-written bootstrap wrote
+    (tests/data/verdicts-hand-bootstrap.md) is the regenerated docs/results.md's too, by
+    scipy.stats.bootstrap on the re-simulated episodes, unless CHANGED names it with why; an
+    "undecided" one (its interval crossed the threshold) may go either way."""
+    before = verdict_lines((ROOT / "tests" / "data" / "verdicts-hand-bootstrap.md").read_text())
+    after = verdict_lines((ROOT / "docs" / "results.md").read_text())
+    decided = {label: verdict for label, verdict in before.items() if verdict != "undecided"}
+    assert len(decided) == 9  # the fixture's: 4 pools, 2 inputs, 3 of the paper's claims
+    for label, verdict in decided.items():
+        if label in CHANGED:
+            assert after.get(label) != verdict, f"{label}: named as changed, but unchanged"
+            continue
+        assert after.get(label) == verdict, (label, verdict, after.get(label))

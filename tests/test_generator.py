@@ -155,3 +155,13 @@ def test_generated_bodies_are_shaped_like_the_standard_ones(two_hundred):
                            (lambda b: b.mass, 0.1), (vertical_hinge_share, 0.05)):
         generated = np.median([measure(body) for body in two_hundred])
         assert abs(generated - np.median([measure(body) for body in standard])) <= slack
+
+
+def test_a_generated_set_drawn_again_is_the_same_bodies_in_a_list_of_its_own():
+    """generate_bodies draws a set once per process (a report names it in many evaluations):
+    drawn again it gives equal bodies, and a caller's list is its own to change."""
+    first = generate_bodies(3, 21)
+    first.append("not a body")
+    again = generate_bodies(3, 21)
+    assert len(again) == 3 and again == first[:3]
+    assert generate_bodies(3, 21, max_hinges=6) != again  # other arguments: another draw

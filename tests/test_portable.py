@@ -154,3 +154,19 @@ def test_a_committed_report_regenerates_from_the_committed_cache_with_nothing_si
     assert code == 0, stderr
     assert "0 stale), 0 simulated" in stdout and "(0 files checked" not in stdout
     assert out.read_bytes() == (studies / "machines.md").read_bytes()
+
+
+def test_docs_results_is_the_studys_report_regenerated_from_the_committed_cache(run_cli, tmp_path, monkeypatch):
+    """docs/results.md is one report's output, not a splice: ``decloco report studies/study.toml``
+    on this machine reads every episode from studies/cache/ (each file's checked episode bit for
+    bit), simulates none, and writes the committed page byte for byte, its figures and models too."""
+    root = Path(__file__).resolve().parent.parent
+    monkeypatch.chdir(root)
+    out, models = tmp_path / "docs" / "results.md", tmp_path / "models"
+    code, stdout, stderr = run_cli("report", "studies/study.toml", "--out", str(out), "--models", str(models),
+                                   "--threads", "1")
+    assert code == 0, stderr
+    assert "0 stale), 0 simulated" in stdout and "(0 files checked" not in stdout
+    assert out.read_text() == (root / "docs" / "results.md").read_text()
+    for model in sorted(models.iterdir()):  # the models it ships are the committed ones
+        assert model.read_bytes() == (root / "models" / model.name).read_bytes(), model.name

@@ -322,12 +322,15 @@ def test_the_cache_misses_when_the_mjcf_builder_compiles_another_model(tmp_path,
     _cached_spider(cache)
     _cached_spider(cache)
     assert (cache.hits, cache.misses) == (1, 1)  # unchanged code: a hit
+    # Changed code is another process, so another EpisodeCache (one process's keeps its models' digests).
     monkeypatch.setattr(geometry, "HINGE_ARMATURE", 0.02)  # the builder now writes another armature
-    changed = _cached_spider(cache)
-    assert (cache.hits, cache.misses) == (1, 2)
+    edited = EpisodeCache(cache.folder)
+    changed = _cached_spider(edited)
+    assert (edited.hits, edited.misses) == (0, 1)
     monkeypatch.undo()
-    again = _cached_spider(cache)
-    assert (cache.hits, cache.misses) == (2, 2)
+    restored = EpisodeCache(cache.folder)
+    again = _cached_spider(restored)
+    assert (restored.hits, restored.misses) == (1, 0)
     assert not np.array_equal(changed.bodies["spider"].terms["displacement_x"],
                               again.bodies["spider"].terms["displacement_x"])
 
@@ -585,3 +588,16 @@ def test_a_setting_added_to_the_physics_keeps_every_key_at_its_default_and_is_an
 
     assert key(SimulationConfig(), Wider()) == key(SimulationConfig())
     assert key(SimulationConfig(), replace(Wider(), heading_weight=0.5)) != key(SimulationConfig())
+
+
+def test_a_caches_memo_of_compiled_models_gives_the_keys_compiling_gives():
+    from decloco.bodies import body_set
+    from decloco.reporting.episode_cache import body_key
+    from decloco.simulation import SimulationConfig
+
+    memo: dict = {}
+    for simulation in (SimulationConfig(), SimulationConfig(integrator="implicitfast", timestep=0.002)):
+        for body in body_set("spider,gecko,generated:2:4"):
+            assert body_key(body, simulation, memo) == body_key(body, simulation)
+            assert body_key(body, simulation, memo) == body_key(body, simulation, memo)
+    assert len(memo) == 8 and len(set(memo.values())) == 8  # one compiled model per (body, physics), all different

@@ -20,6 +20,8 @@ curled limb press into the core, and a robot pressing on itself at rest does not
 
 from __future__ import annotations
 
+import functools
+
 import json
 from pathlib import Path
 
@@ -62,11 +64,16 @@ def generate_bodies(count: int, seed: int, *, min_hinges: int = 4, max_hinges: i
     min_modules = _default_min_modules(max_modules) if min_modules is None else min_modules
     check_limits(count, seed, min_hinges=min_hinges, max_hinges=max_hinges, min_modules=min_modules,
                  max_modules=max_modules)
-    return [
-        _draw(seed, index, min_hinges=min_hinges, max_hinges=max_hinges, min_modules=min_modules,
-              max_modules=max_modules)
-        for index in range(count)
-    ]
+    return list(_drawn(count, seed, min_hinges, max_hinges, min_modules, max_modules))
+
+
+@functools.lru_cache(maxsize=16)
+def _drawn(count: int, seed: int, min_hinges: int, max_hinges: int, min_modules: int,
+           max_modules: int) -> tuple[Body, ...]:
+    """The bodies of one call, drawn once per process: a report names the same generated set in
+    many evaluations (bodies are frozen, and drawing them is most of naming them)."""
+    return tuple(_draw(seed, index, min_hinges=min_hinges, max_hinges=max_hinges, min_modules=min_modules,
+                       max_modules=max_modules) for index in range(count))
 
 
 def generated_body(seed: int, index: int) -> Body:

@@ -385,8 +385,9 @@ def transfer_aggregates(study: Study) -> tuple[str, list[TransferAggregate]]:
     """(the reference group, every transfer group's aggregates): the reference is the study's
     goal group (DecLoco as the paper trains it) where it has transfer runs, else the first. A
     group is "better" than the reference when the interval of its probability of improvement
-    lies above 0.5, "worse" when below, else "undecided"; the intervals resample bodies, so one
-    seed gets one too."""
+    lies above 0.5, "worse" when below, else "undecided". The intervals resample bodies, so a
+    one-seed group has one too, but no verdict ("untested (one seed)"): over bodies, the interval
+    holds its one trained model's luck fixed, and the claim is about the method."""
     groups = study.transfer_groups
     if not groups:
         return "", []
@@ -399,7 +400,8 @@ def transfer_aggregates(study: Study) -> tuple[str, list[TransferAggregate]]:
         profile = performance_profile(scores, [low])
         share = Interval(float(profile.share[0]), float(profile.low[0]), float(profile.high[0]))
         improvement = None if group is reference else probability_of_improvement(scores, theirs)
-        verdict = "" if improvement is None else improvement_verdict(improvement)
+        verdict = ("" if improvement is None else ONE_SEED if min(len(group.runs), len(reference.runs)) < 2
+                   else improvement_verdict(improvement))
         rows.append(TransferAggregate(group.name, scores.shape[0], scores.shape[1], interquartile_mean(scores),
                                       share, improvement, verdict))
     return reference.name, rows

@@ -101,11 +101,19 @@ def model_digest(body: Body, simulation: SimulationConfig) -> str:
     return hashlib.sha256(buffer.tobytes()).hexdigest()[:16]
 
 
-def body_key(body: Body, simulation: SimulationConfig) -> str:
+def body_key(body: Body, simulation: SimulationConfig, models: dict | None = None) -> str:
     """The body's name, a digest of its tree and one of its compiled model: a changed body file,
-    or a builder that compiles the same tree differently, is a different body."""
+    or a builder that compiles the same tree differently, is a different body.
+
+    models: a memo of compiled-model digests by (name, tree, model options), for one process's
+    cache, whose builder cannot change under it (compiling is most of a key's cost)."""
     tree = hashlib.sha256(body_file_text(body).encode()).hexdigest()[:16]
-    return f"{body.name}|{tree}|{model_digest(body, simulation)}"
+    if models is None:
+        return f"{body.name}|{tree}|{model_digest(body, simulation)}"
+    memo = (body.name, tree, tuple(sorted(simulation.model_options().items())))
+    if memo not in models:
+        models[memo] = model_digest(body, simulation)
+    return f"{body.name}|{tree}|{models[memo]}"
 
 
 class EpisodeCache:
@@ -118,6 +126,7 @@ class EpisodeCache:
         self.checked = 0  # episodes re-simulated to check a file
         self.stale = 0  # files whose checked episode came out otherwise
         self._verdicts: dict[str, bool] = {}  # key -> its file's episode checked out, in this process
+        self._models: dict[tuple, str] = {}  # compiled-model digests of this process (body_key's memo)
 
     @staticmethod
     def key(controller: Controller, params: np.ndarray, simulation: SimulationConfig, fitness: FitnessConfig,
@@ -146,7 +155,7 @@ class EpisodeCache:
         names, dtypes = stored.pop("terms").tolist(), stored.pop("dtypes").tolist()
         found = {}
         for body in bodies:
-            stack = stored.get(body_key(body, simulation))
+            stack = stored.get(body_key(body, simulation, self._models))
             if stack is not None:
                 found[body.name] = {name: stack[index].astype(dtypes[index]) for index, name in enumerate(names)}
         if found and check is not None and key not in self._verdicts:
@@ -174,7 +183,7 @@ class EpisodeCache:
         arrays["terms"] = np.array(names)
         arrays["dtypes"] = np.array([np.asarray(first[name]).dtype.str for name in names])
         for body, terms in bodies:
-            arrays[body_key(body, simulation)] = np.stack([np.asarray(terms[name], dtype=np.float64) for name in names])
+            arrays[body_key(body, simulation, self._models)] = np.stack([np.asarray(terms[name], dtype=np.float64) for name in names])
         buffer = io.BytesIO()
         np.savez_compressed(buffer, **arrays)
         self.folder.mkdir(parents=True, exist_ok=True)

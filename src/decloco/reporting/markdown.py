@@ -180,7 +180,9 @@ def _transfer_section(study: Study) -> list[str]:
               f"over {reference}, P(group > {reference}): per body, the share of seed pairs where the group's median dx "
               "is higher (a tie counts one half), averaged over the bodies. Intervals: 95 % percentile bootstrap over "
               "bodies, each body's seeds resampled together (scipy.stats.bootstrap, 10,000 resamples, seeded 0), so a "
-              "one-seed group has one too. Better or worse: the interval of P lies above or below 0.5.", "",
+              "one-seed group has one too, but no verdict (untested, one seed: the interval over bodies holds its one "
+              "model's luck fixed). Better or worse: the interval of P lies above or below 0.5, over at least 2 seeds "
+              "of each group.", "",
               _row("group", "seeds × bodies", "IQM", f"≥ {low:g} m", f"P(group > {reference})", "verdict"),
               "|---|---:|---:|---:|---:|---|"]
     lines += [_row(a.group, f"{a.seeds} × {a.bodies}", _cell(a.iqm), _cell(a.share_low, ".0%"),
