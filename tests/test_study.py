@@ -110,7 +110,8 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
     assert "| group | seeds × bodies | IQM | ≥ 0.15 m | P(group > decloco) | verdict |" in aggregates
     assert "| decloco | 2 × 3 |" in aggregates and aggregates.count("| — | — |") == 1  # the reference itself
     (pool,) = [line for line in aggregates.splitlines() if line.startswith("| pool | 1 × 3 |")]
-    assert pool.endswith(("| better |", "| worse |", "| undecided |")) and "[" in pool.split("|")[5]
+    # one seed: an interval over the bodies, but no verdict word (its one model's luck is not in it)
+    assert pool.endswith("| untested (one seed) |") and "[" in pool.split("|")[5]
     assert "| decloco | decloco | spider, gecko (2) | 2 |" in rows[0] and "generated:20:1 (20) | 1 |" in rows[2]
     assert "- decloco: pool − decloco " in aggregates and "The generalist, `models/generalist.json`" in aggregates
     assert "95 % percentile bootstrap interval over seeds" in text
