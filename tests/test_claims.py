@@ -77,6 +77,29 @@ def test_the_performance_profile_counts_seed_body_pairs_at_or_above_each_thresho
     assert (profile.low[3], profile.high[3]) == (0.0, 1.0)
 
 
+def test_the_profiles_search_in_sorted_scores_gives_the_bits_of_comparing_every_score():
+    """The profile counts by a search in each resample's sorted scores; it must give the same
+    numbers, bands included, as the definition: the mean of (score >= threshold), with scores
+    equal to a threshold, a NaN (reaches none), -inf and unsorted thresholds."""
+    from decloco.reporting.statistics import _over_bodies
+
+    rng = np.random.default_rng(3)
+    taus = np.array([0.3, -0.5, 0.0, 0.15, 1.2, 0.25])
+    scores = np.round(rng.normal(0.1, 0.4, (3, 9)), 2)
+    scores[0, :3] = (0.15, 0.0, -np.inf)
+    scores[2, 4] = np.nan
+
+    def definition(matrix):
+        return np.moveaxis((matrix[..., None] >= taus).mean(axis=(0, -2)), -1, 0)
+
+    profile = performance_profile(scores, taus)
+    low, high = _over_bodies(scores, definition)
+    np.testing.assert_array_equal(profile.share, definition(scores))
+    np.testing.assert_array_equal(profile.low, low)
+    np.testing.assert_array_equal(profile.high, high)
+    assert profile.share[3] == np.mean(scores >= 0.15)  # the body at exactly 0.15 counts
+
+
 def test_the_probability_of_improvement_is_a_per_body_mann_whitney_share_averaged_over_bodies():
     """Per body, pairs of seeds (2 x 1): body 0: both beat 0.1 -> 1; body 1: a tie and a loss ->
     1/4; body 2: one win, one loss -> 1/2. Mean 7/12. The interval resamples the three bodies:

@@ -229,3 +229,19 @@ def test_a_wrong_length_params_file_is_refused_by_every_command(run_cli, tmp_pat
                  ("render", str(tmp_path / "p.json"), "--body", "babya", "-o", str(tmp_path / "v.gif"))):
         code, _, err = run_cli(*args)
         assert code == 1 and "scn0" in err and "56 parameters, the file has 84" in err
+
+
+def test_a_bodys_quantiles_are_each_their_own_in_any_order_and_read_only():
+    """BodyReport remembers each (term, q) it was asked: asking the median first must not answer
+    p10 or p90, nor another term, and a caller cannot change what the next one is given."""
+    from decloco.reporting.evaluation import BodyReport
+
+    terms = {"displacement_x": np.array([[0.0, 1.0, 2.0, 3.0, 10.0], [5.0, 4.0, 3.0, 2.0, 1.0]]),
+             "fitness": np.array([[-1.0, -2.0, -3.0, -4.0, -5.0], [0.0, 0.0, 0.0, 0.0, 0.0]])}
+    body = BodyReport("spider", "train", 8, terms)
+    for term in ("displacement_x", "fitness", "displacement_x"):
+        for q in (0.5, 0.1, 0.9, 0.5):
+            np.testing.assert_array_equal(body.quantile(term, q), np.quantile(terms[term], q, axis=1))
+    np.testing.assert_array_equal(body.median("displacement_x"), [2.0, 3.0])
+    with pytest.raises(ValueError):
+        body.median("displacement_x")[0] = 99.0

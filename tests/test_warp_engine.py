@@ -30,6 +30,11 @@ from decloco.benchmark import workload  # noqa: E402
 from decloco.simulation.warp_engine import HostControllerWarning, _TorchController, placement  # noqa: E402
 
 DEVICE = os.environ.get("DECLOCO_WARP_DEVICE", "cpu")
+if DEVICE == "cpu":
+    # Warp's CPU device serves only these tests, whose episodes are 3 control periods: a fresh
+    # machine compiles every kernel module first, at -O0 in 44 s of one core against 58 s at the
+    # CPU default -O2 (measured). The numbers are checked against the C engine either way.
+    warp.config.optimization_level = 0
 PERIODS = SimulationConfig(seconds=0.051)  # 3 control periods of 17 steps
 WORLDS = 3
 

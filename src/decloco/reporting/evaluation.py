@@ -54,6 +54,9 @@ class BodyReport:
     group: str
     num_hinges: int
     terms: dict[str, np.ndarray]
+    # (term, q) -> quantile: a report asks each body's median many times (every table and figure);
+    # the terms are not changed once the body is reported
+    _quantiles: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def mean(self, term: str) -> np.ndarray:
         """(solutions,) mean over repeats."""
@@ -61,7 +64,11 @@ class BodyReport:
 
     def quantile(self, term: str, q: float) -> np.ndarray:
         """(solutions,) the q-quantile over repeats (0.5: the median; linear interpolation)."""
-        return np.quantile(self.terms[term], q, axis=1)
+        key = (term, q)
+        if key not in self._quantiles:
+            self._quantiles[key] = np.quantile(self.terms[term], q, axis=1)
+            self._quantiles[key].flags.writeable = False  # a caller's edit cannot reach the next caller
+        return self._quantiles[key]
 
     def median(self, term: str) -> np.ndarray:
         return self.quantile(term, 0.5)

@@ -194,8 +194,15 @@ def performance_profile(scores, thresholds) -> Profile:
     a, taus = _scores(scores), np.asarray(thresholds, dtype=np.float64).ravel()
 
     def share(matrix):  # (seeds, ..., bodies) -> (thresholds, ...)
-        reached = matrix[..., None] >= taus
-        return np.moveaxis(reached.mean(axis=(0, -2)), -1, 0)
+        # the count of scores >= each threshold, by a search in each resample's sorted scores:
+        # the same numbers as the mean of (matrix >= threshold) without its resamples x scores x
+        # thresholds comparisons; a NaN sorts last and reaches no threshold
+        flat = np.moveaxis(matrix, 0, -2).reshape(*matrix.shape[1:-1], -1)  # (..., seeds x bodies)
+        ordered = np.sort(flat, axis=-1)
+        valid = flat.shape[-1] - np.isnan(ordered).sum(axis=-1)
+        below = np.stack([np.searchsorted(row, taus, side="left") for row in ordered.reshape(-1, flat.shape[-1])])
+        reached = (valid[..., None] - below.reshape(*flat.shape[:-1], len(taus))) / flat.shape[-1]
+        return np.moveaxis(reached, -1, 0)
 
     low, high = _over_bodies(a, share)
     return Profile(taus, share(a), low, high)
