@@ -3,7 +3,7 @@ hinge trajectories, then fine-tuned by ES on their bodies.
 
     .venv/bin/python studies/distill.py specialists LANE LANES  # the specialists of one lane (1 thread)
     .venv/bin/python studies/distill.py fit        # distill/distilled.json: the wave fitted to them
-    .venv/bin/python studies/distill.py finetune   # distill/finetuned: decloco adapt on the 16 bodies
+    .venv/bin/python studies/distill.py finetune [THREADS]  # distill/finetuned: decloco adapt on the 16 bodies
     .venv/bin/python studies/distill.py measure    # distill/measures.json and a table
 
 Rule, written before its runs (2026-12-24, session 25):
@@ -97,15 +97,16 @@ def fit() -> None:
     (ROOT / "distill_curve.json").write_text(json.dumps(curve) + "\n")
 
 
-def finetune() -> None:
+def finetune(threads: str = "1") -> None:
+    """Simulation threads do not change the run (the engine's episodes are the same on any number)."""
     folder = ROOT / "finetuned"
     if selected(folder):
         return
     if (folder / "checkpoint.pkl").is_file():
-        command = [DECLOCO, "train", "--resume", str(folder), "--threads", "1"]
+        command = [DECLOCO, "train", "--resume", str(folder), "--threads", threads]
     else:
         command = [DECLOCO, "adapt", str(ROOT / "distilled.json"), "--body", ",".join(pool_bodies()),
-                   "--threads", "1", "--out", str(folder)]
+                   "--threads", threads, "--out", str(folder)]
     subprocess.run(command, check=True)
 
 
@@ -147,6 +148,6 @@ if __name__ == "__main__":
             if index % lanes == lane:
                 specialist(body)
     elif phase in ("fit", "finetune", "measure"):
-        {"fit": fit, "finetune": finetune, "measure": measure}[phase]()
+        {"fit": fit, "finetune": finetune, "measure": measure}[phase](*sys.argv[2:])
     else:
         raise SystemExit(f"unknown phase {phase!r}")
