@@ -39,7 +39,8 @@ ROOT = Path(__file__).resolve().parent / "distill"
 DECLOCO = str(Path(sys.executable).with_name("decloco"))
 POOL, SPECIALISTS, SOURCE = "mirrored:generated:400:3", 16, "wave"
 FIT = {"generations": 150, "popsize": 32, "radius": 0.5, "seed": 0}
-MODELS = Path(__file__).resolve().parent.parent / "models"
+REPO = Path(__file__).resolve().parent.parent
+MODELS = REPO / "models"
 
 
 def pool_bodies() -> list[str]:
@@ -105,9 +106,10 @@ def finetune(threads: str = "1") -> None:
     if (folder / "checkpoint.pkl").is_file():
         command = [DECLOCO, "train", "--resume", str(folder), "--threads", threads]
     else:
-        command = [DECLOCO, "adapt", str(ROOT / "distilled.json"), "--body", ",".join(pool_bodies()),
-                   "--threads", threads, "--out", str(folder)]
-    subprocess.run(command, check=True)
+        # the source as the repository names it (the run records it): no path of this machine
+        command = [DECLOCO, "adapt", str((ROOT / "distilled.json").relative_to(REPO)), "--body",
+                   ",".join(pool_bodies()), "--threads", threads, "--out", str(folder)]
+    subprocess.run(command, check=True, cwd=REPO)
 
 
 def measure() -> None:
