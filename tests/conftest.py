@@ -28,6 +28,13 @@ SLOWEST_FIRST = ("test_faults_ray.py", "test_study.py", "test_trackers.py", "tes
                  "test_training.py")  # test_warp_engine compiles Warp's kernels on a fresh machine (about 50 s)
 
 
+def pytest_configure(config):
+    # xdist 3.8+ orders the files by how many tests each holds (--loadscope-reorder, its default),
+    # which put 135 quick tests of test_bodies.py first and the Ray faults last: keep ours.
+    if hasattr(config.option, "loadscopereorder"):
+        config.option.loadscopereorder = False
+
+
 def pytest_collection_modifyitems(session, config, items):
     rank = {name: index for index, name in enumerate(SLOWEST_FIRST)}
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: within a file, its order
