@@ -363,3 +363,38 @@ def test_resume_refuses_to_change_the_runs_settings(uninterrupted, run_cli):
 
 # Ray: test_faults_ray trains on two actors of a cluster of its own and of a head on loopback, kills
 # an actor, and resumes (on the head, on two actors again) to the local run's bytes.
+
+
+def test_a_folder_left_with_only_its_lock_takes_a_new_run_and_a_held_lock_refuses_one(tmp_path, run_cli):
+    """A process stopped between taking a run directory's lock and writing its config leaves only
+    ``.lock``: no run to resume, so --out takes the folder. A lock a live process holds refuses
+    train and adapt in one line, and writes nothing; a lock beside any other file is a used folder."""
+    import fcntl
+
+    stale = tmp_path / "stale"
+    stale.mkdir()
+    (stale / ".lock").touch()
+    code, _, err = run_cli("train", "--preset", "smoke", "--threads", "1", "--out", str(stale))
+    assert code == 0, err
+    assert read_checkpoint(stale / "checkpoint.pkl").generation == 2 and (stale / "best.json").is_file()
+
+    held = tmp_path / "held"
+    held.mkdir()
+    with open(held / ".lock", "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        for args in (["train", "--preset", "smoke", "--out", str(held)],
+                     ["adapt", str(stale), "--body", "spider", "--out", str(held)]):
+            code, _, err = run_cli(*args)
+            assert code == 1 and err.count("\n") == 1 and "is in use by another decloco train process" in err, err
+            assert [path.name for path in held.iterdir()] == [".lock"]
+
+    used = tmp_path / "used"
+    used.mkdir()
+    (used / ".lock").touch()
+    (used / "notes.txt").write_text("mine\n")
+    for args, hint in ((["train", "--preset", "smoke", "--out", str(used)], "or continue that run with --resume"),
+                       (["adapt", str(stale), "--body", "spider", "--out", str(used)],
+                        "or continue a stopped adaptation with decloco train --resume")):
+        code, _, err = run_cli(*args)
+        assert code == 1 and "already exists and is not empty" in err and hint in err, err
+        assert sorted(path.name for path in used.iterdir()) == [".lock", "notes.txt"]

@@ -58,13 +58,13 @@ def adapt_command(source, bodies, out, space, radius, generations, popsize, seed
     """
     from decloco.api import adaptation_config
     from decloco.cli.train import ProgressDisplay
+    from decloco.evolution.rundir import check_new_run_directory
     from decloco.evolution.runner import train
     from decloco.trackers import make_trackers
 
     logs = [name.strip() for value in log for name in value.split(",") if name.strip()]
-    if out is not None and out.is_dir() and any(out.iterdir()):
-        raise UserError(f"{out} already exists and is not empty: choose another --out "
-                        f"(a stopped adaptation continues with decloco train --resume {out})")
+    if out is not None:
+        check_new_run_directory(out, resume="or continue a stopped adaptation with decloco train")
     try:
         config = adaptation_config(source, bodies, space=space, radius=radius, generations=generations,
                                    popsize=popsize, seed=seed, threads=threads, log=logs)

@@ -48,7 +48,7 @@ def register(cli: click.Group) -> None:
 def demo(ctx: click.Context, out: Path | None, preset: str, threads: int | None) -> None:
     """Train the demo preset, evaluate it, plot the figures, film the gait on an unseen body and set
     it beside the shipped model."""
-    from decloco.evolution.runner import check_new_run_directory
+    from decloco.evolution.rundir import check_new_run_directory
 
     out = out or Path("runs") / f"demo-{datetime.now():%Y%m%d-%H%M%S}"
     # Everything a later step needs is checked before minutes of training (the options are, by their types).

@@ -173,10 +173,7 @@ class RunDirectory(Observer):
     @classmethod
     def create(cls, path: str | Path, config: Config) -> "RunDirectory":
         """A new run directory; refuses an existing non-empty one (it could be a run to --resume)."""
-        path = Path(path)
-        if path.exists() and (not path.is_dir() or any(path.iterdir())):
-            raise UserError(f"{path} already exists and is not empty: choose another --out, "
-                            f"or continue that run with --resume {path}")
+        path = check_new_run_directory(path)
         try:
             path.mkdir(parents=True, exist_ok=True)
         except OSError as error:
@@ -336,6 +333,24 @@ def read_checkpoint(path: Path) -> Checkpoint:
     if best_at is not None and not isinstance(best_at, Solution):
         raise UserError(f"{path}: corrupt checkpoint, cannot resume (best_at is not a solution)")
     return Checkpoint(config=config, generation=generation, rows=rows, state=state, best_at=best_at)
+
+
+def check_new_run_directory(path: str | Path, resume: str = "or continue that run with") -> Path:
+    """``path`` if a new run may be written there; UserError otherwise. It may be absent or empty,
+    or hold only the lock file of a process that is gone (one stopped between taking the lock and
+    writing its config): that is no run to resume. ``resume``: how the refusal points to --resume."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise UserError(f"{path} exists and is not a directory: choose another --out for the run directory")
+    if not path.exists():
+        return path
+    entries = [entry.name for entry in path.iterdir()]
+    if entries == [LOCK_FILE]:
+        _lock(path).close()  # refused while a live process holds it
+    elif entries:
+        raise UserError(f"{path} already exists and is not empty: choose another --out, "
+                        f"{resume} --resume {path}")
+    return path
 
 
 def _lock(path: Path):

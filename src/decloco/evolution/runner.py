@@ -16,20 +16,9 @@ from pathlib import Path
 from decloco.errors import RunStopped, UserError
 from decloco.evolution.cluster import cluster_address, ray_session
 from decloco.evolution.config import Config, config_from_dict
-from decloco.evolution.rundir import RunDirectory
+from decloco.evolution.rundir import RunDirectory, check_new_run_directory
 from decloco.evolution.records import GenerationStats, Observer, RunInfo
 from decloco.evolution.training import Training
-
-
-def check_new_run_directory(path: str | Path) -> Path:
-    """``path`` if a new run may be written there (absent or empty); UserError otherwise."""
-    path = Path(path)
-    if path.exists() and not path.is_dir():
-        raise UserError(f"{path} exists and is not a directory: choose another --out for the run directory")
-    if path.exists() and any(path.iterdir()):
-        raise UserError(f"{path} already exists and is not empty: choose another --out, "
-                        f"or continue that run with --resume {path}")
-    return path
 
 
 def check_distribution(config: Config, ray_address: str | None) -> str | None:
