@@ -225,3 +225,38 @@ def test_the_evaluation_title_names_the_solution_best_json_holds(run_cli, tmp_pa
                              "--repeats", "1", "--seconds", "0.1", "--threads", "1")
     assert code == 0, err
     assert f"(decloco, {solution.origin})" in " ".join(out.split())
+
+
+def test_the_net_turn_is_the_core_s_heading_at_the_end_less_at_the_start_and_the_transfer_takes_its_median(solution):
+    """Per episode, net_turn is the yaw of the core's x axis at the end less at the start, wrapped
+    into (-pi, pi], computed here by hand from the recorded quaternions of the same episodes
+    (random initial yaws: ``--noise``); the transfer summary's turn is the median over the bodies
+    of each body's median |net turn|, in degrees."""
+    from decloco.reporting.evaluation import _noise_inputs
+
+    controller, params = solution
+    config = SimulationConfig(seconds=1.0)
+    bodies = [resolve_body(name) for name in ("snake", "penguin", "salamander")]
+    report = evaluate_solutions(controller, params, bodies, simulation=config, repeats=3, noise=0.05, seed=4,
+                                threads=1)
+    robots = [build_model(body) for body in bodies]
+    inputs = [_noise_inputs(robot, config, 3, 1, 0.05, 4) for robot in robots]
+    with Engine(robots, config=config, threads=1) as engine:
+        episodes = engine.run(controller, np.tile(params, (3, 1)), record_states=True,
+                              initial_states=[i[0] for i in inputs], target_noise=[i[1] for i in inputs])
+
+    def yaw(state):  # the heading of the core's x axis, from its quaternion (w x y z) at qpos[3:7]
+        w, x, y, z = state[..., 4], state[..., 5], state[..., 6], state[..., 7]
+        return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+    medians = []
+    for body, run in zip(bodies, episodes):
+        turn = yaw(run.states[:, -1]) - yaw(run.states[:, 0])
+        turn = np.where(turn > np.pi, turn - 2 * np.pi, np.where(turn <= -np.pi, turn + 2 * np.pi, turn))
+        assert np.ptp(yaw(run.states[:, 0])) > 0.5  # the starts differ: the start's heading is subtracted
+        np.testing.assert_allclose(report.bodies[body.name].terms["net_turn"][0], turn, rtol=0, atol=1e-9)
+        medians.append(np.median(np.abs(turn)))
+    summary = report.transfer()["other"]
+    assert summary["bodies"] == 3 and summary["median_abs_net_turn_deg"][0] == pytest.approx(
+        np.degrees(np.median(medians)), abs=1e-7)
+    assert summary["median_abs_net_turn_deg"][0] > 1.0  # these gaits turn: a zero column would fail here

@@ -86,6 +86,18 @@ def study_dir(tmp_path_factory) -> Path:
     return root
 
 
+def study_turn(study_dir: Path, run: str) -> float:
+    """The median over the study's held-out bodies of ``run``'s median |net turn| per body (degrees,
+    rounded as the page shows it), from the report's own cached episodes."""
+    from decloco.reporting.episode_cache import EpisodeCache
+    from decloco.reporting.study import load_study
+
+    study = load_study(study_dir / "study.toml", threads=1, cache=EpisodeCache(study_dir / "cache"))
+    (result,) = [result for group in study.transfer_groups for result in group.runs if result.run.path.name == run]
+    held = result.transfer.group("other")
+    return round(float(np.degrees(np.median([np.median(np.abs(body.terms["net_turn"][0])) for body in held]))))
+
+
 def test_report_writes_the_document_figures_and_models_and_regenerates_them_exactly(run_cli, study_dir, tmp_path):
     out, models = tmp_path / "docs" / "results.md", tmp_path / "models"
     code, stdout, stderr = run_cli("report", str(study_dir / "study.toml"), "--out", str(out),
@@ -117,6 +129,9 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
     assert "95 % percentile bootstrap interval over seeds" in text
     inputs = text.split("## Which inputs let a shared controller carry to new bodies", 1)[1].split("\n## ", 1)[0]
     assert "| cpg | cpg | Revolve2's CPG network, weights from grid positions | 1 |" in inputs
+    assert "| held-out | held-out \\|xy\\| | turn | ≥ 0.15 m |" in inputs
+    (cpg,) = [line.split(" | ") for line in inputs.splitlines() if line.startswith("| cpg |")]
+    assert float(cpg[6]) == study_turn(study_dir, "cpg-s0")  # the turn: the held-out bodies' median, degrees
     assert "- cpg − decloco: " in inputs and "- cpg − scn0: " in inputs and "- cpg − pool" not in inputs  # same pool only
     physics = text.split("## Physics for search, physics for judgement", 1)[1].split("\n## ", 1)[0]
     (row,) = [line for line in physics.splitlines() if line.startswith("| fast |")]

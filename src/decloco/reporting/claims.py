@@ -232,6 +232,7 @@ class TransferRow:
     held_out_xy: Interval  # median over held-out bodies of each body's median planar distance |xy|
     share_forward: Interval  # share of held-out bodies moving >= TRANSFER_THRESHOLDS_M[0] in the plane, dx > 0
     test_xy: dict[str, Interval]  # babyb, gecko: |xy|
+    held_out_turn: Interval  # median over held-out bodies of each body's median |net turn| (degrees)
 
 
 @dataclass(frozen=True)
@@ -272,7 +273,8 @@ def _held_out_numbers(result) -> dict[str, float]:
     low, high = TRANSFER_THRESHOLDS_M
     return {"held_out": result.held_out_median, "share_low": summary[f"share_at_least_{low:g}_m"][0],
             "share_high": summary[f"share_at_least_{high:g}_m"][0], "training": result.training_median,
-            "held_out_xy": summary["median_displacement_xy"][0], "share_forward": summary["share_moving_forward"][0]}
+            "held_out_xy": summary["median_displacement_xy"][0], "share_forward": summary["share_moving_forward"][0],
+            "held_out_turn": summary["median_abs_net_turn_deg"][0]}
 
 
 def transfer_rows(study: Study) -> list[TransferRow]:
@@ -288,7 +290,8 @@ def transfer_rows(study: Study) -> list[TransferRow]:
             bootstrap_ratio(column["held_out"], column["training"]),
             {body: bootstrap_mean(seed_values(group, body)) for body in TEST_BODIES},
             bootstrap_mean(column["held_out_xy"]), bootstrap_mean(column["share_forward"]),
-            {body: bootstrap_mean([result.planar(body) for result in group.runs]) for body in TEST_BODIES}))
+            {body: bootstrap_mean([result.planar(body) for result in group.runs]) for body in TEST_BODIES},
+            bootstrap_mean(column["held_out_turn"])))
     return rows
 
 

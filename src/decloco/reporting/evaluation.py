@@ -35,7 +35,7 @@ from decloco.simulation.perturbation import episode_perturbations
 GROUPS = ("train", "test", "other")
 GROUP_TITLES = {"train": "training", "test": "test", "other": "other"}
 REPORTED_TERMS = (*FITNESS_TERMS, "displacement_x")  # per body, with their spread over repeats
-EXTRA_TERMS = ("speed", "displacement_xy")
+EXTRA_TERMS = ("speed", "displacement_xy", "net_turn")  # net_turn: rad, counter-clockwise positive
 DISTRIBUTION_TERMS = ("displacement_x", "fitness")
 TRANSFER_THRESHOLDS_M = (0.15, 0.25)  # a body "walks" when its median dx reaches this  # reported as median, p10, p90 and every episode
 
@@ -143,6 +143,9 @@ class Report:
                 "median_displacement_xy": np.median(planar, axis=0).tolist(),
                 # moves (median planar distance >= 0.15 m) and goes forward (median dx > 0)
                 "share_moving_forward": ((planar >= TRANSFER_THRESHOLDS_M[0]) & (medians > 0)).mean(axis=0).tolist(),
+                # how far each body turns: the median over bodies of each body's median |net turn| (degrees)
+                "median_abs_net_turn_deg": np.degrees(np.median(np.stack([
+                    np.median(np.abs(body.terms["net_turn"]), axis=1) for body in members]), axis=0)).tolist(),
             }
         return summary
 
@@ -270,6 +273,7 @@ def _simulate(controller: Controller, params: np.ndarray, bodies: Sequence[Body]
         moved = episodes.core_end - np.broadcast_to(episodes.core_start, episodes.core_end.shape)
         shaped["displacement_xy"] = portable.hypot(moved[:, 0], moved[:, 1]).reshape(solutions, repeats)
         shaped["speed"] = shaped["displacement_x"] / seconds
+        shaped["net_turn"] = episodes.net_turn.reshape(solutions, repeats)
         simulated[name] = shaped
     return simulated
 

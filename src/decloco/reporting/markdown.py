@@ -215,15 +215,20 @@ def _inputs_section(study: Study) -> list[str]:
              f"bodies of the transfer table. Goal: a seed mean of at least {GENERALIST_SHARE:.0%} of held-out bodies "
              f"with a median dx of {low:g} m or more, and {GOAL_DISTANCE_M:g} m or more on babyb and on gecko. "
              "A kind carries better than a paper kind trained on the same pool when the 95 % bootstrap interval "
-             "over seeds of the difference of held-out medians lies above 0.", "",
-             _row("group", "controller", "adds", "seeds", "held-out", f"≥ {low:g} m", "moves, forward",
-                  *TEST_BODIES, "goal"), "|---|---|---|---:|---:|---:|---:|" + "---:|" * (len(TEST_BODIES) + 1)]
+             "over seeds of the difference of held-out medians lies above 0. Held-out, |xy| and turn: the "
+             "median over the held-out bodies of each body's median dx (m), planar distance (m) and net turn "
+             "(the core's heading at the end less at the start, unsigned, degrees): a gait that carries but "
+             "turns moves in the plane and not along +x.", "",
+             _row("group", "controller", "adds", "seeds", "held-out", "held-out \\|xy\\|", "turn", f"≥ {low:g} m",
+                  "moves, forward", *TEST_BODIES, "goal"),
+             "|---|---|---|---:|---:|---:|---:|---:|---:|" + "---:|" * (len(TEST_BODIES) + 1)]
     for group in groups:
         row = rows[group.name]
         met = (row.share_low.value >= GENERALIST_SHARE
                and all(row.test[body].value >= GOAL_DISTANCE_M for body in TEST_BODIES))
         lines.append(_row(group.name, row.controller, CONTROLLERS[row.controller].adds, str(row.seeds),
-                          _cell(row.held_out), _cell(row.share_low, ".0%"), _cell(row.share_forward, ".0%"),
+                          _cell(row.held_out), _cell(row.held_out_xy), _cell(row.held_out_turn, ".0f"),
+                          _cell(row.share_low, ".0%"), _cell(row.share_forward, ".0%"),
                           *(_cell(row.test[body]) for body in TEST_BODIES), "met" if met else "not met"))
     lines.append("")
     comparisons = input_comparisons(study)
