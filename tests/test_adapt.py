@@ -163,6 +163,28 @@ def test_an_adaptation_records_its_start_and_begins_there():
     assert config.run.controller == "scn0" and config.run.bodies == ("gen-9-0001",)
 
 
+def test_the_search_keeps_the_starts_control_step_in_seconds_whatever_its_timestep(tmp_path):
+    """A start trained at 2 ms steps with a 17-step period (34 ms a control step) is searched on the
+    preset's 1 ms steps with a 34-step period: its sinusoids keep their tempo. A period the search's
+    timestep does not divide is refused in one line, naming the start."""
+    document = json.loads(shipped_path("generalist").read_text())
+    for timestep, period in ((0.002, 17), (0.0015, 17)):
+        document["config"]["simulation"].update(timestep=timestep, control_period=period)
+        source = tmp_path / f"start-{timestep}.json"
+        source.write_text(json.dumps(document))
+        if timestep == 0.002:
+            config = adaptation_config(str(source), "spider")
+            assert config.simulation.timestep == 0.001 and config.simulation.control_period == 34
+            assert config.simulation.control_seconds == pytest.approx(0.034, abs=1e-12)
+            assert config.judge_simulation.control_period == 34  # the judge's RK4 at 1 ms: the same step
+            again = adaptation_config(str(source), "spider", sections={"simulation": {"timestep": 0.0005}})
+            assert again.simulation.control_period == 68
+        else:
+            with pytest.raises(UserError, match=r"start-0\.0015\.json: the search's timestep 0\.001 s does not "
+                                                r"divide the control period of 25\.5 ms"):
+                adaptation_config(str(source), "spider")
+
+
 @pytest.fixture(scope="module")
 def adapted(tmp_path_factory):
     """One tiny adaptation (2 generations of 4, 0.5-s episodes) and the same stopped after 1 and resumed."""

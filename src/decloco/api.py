@@ -27,6 +27,7 @@ from decloco.bodies import TRAIN_BODIES, Body, body_set
 from decloco.controllers import Controller, make_controller
 from decloco.errors import UserError
 from decloco.evolution import Config, Observer, load_config
+from decloco.evolution.config import judge_control_period
 from decloco.fitness import FitnessConfig
 from decloco.limits import check_episode
 from decloco.reporting.evaluation import Report, evaluate_solutions
@@ -128,8 +129,15 @@ def adaptation_config(source: Source, bodies: str | Sequence[str], *, space: str
         raise UserError(f"--body: {'an empty name' if any(bodies) else 'no body named'}: give body names, "
                         "body files or a body set, separated by commas")
     trained = solution.training_simulation or solution.simulation
-    # The start's own time base: its sinusoids' ω are per control step, and its servos as it was trained.
-    own = {"control_period": trained.control_period, "torque_limited": trained.torque_limited}
+    # The start's own time base: its sinusoids' ω are per control step, so the search's control
+    # step lasts as long as the start's (in steps of the search's timestep), and its servos as it was trained.
+    timestep = (sections or {}).get("simulation", {}).get("timestep")
+    if not (isinstance(timestep, (int, float)) and not isinstance(timestep, bool) and timestep > 0):
+        timestep = load_config(preset="adapt").simulation.timestep  # (a bad one is refused by the check below)
+    own = {"control_period": judge_control_period(
+               trained, float(timestep), who=f"{words}: the search's",
+               keeps="the search keeps the control period the start was trained with"),
+           "torque_limited": trained.torque_limited}
     run = {"controller": controller.name, **controller.sizes(), "bodies": list(bodies)}
     for key, value in (("generations", generations), ("popsize", popsize), ("seed", seed), ("threads", threads)):
         if value is not None:

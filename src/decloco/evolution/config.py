@@ -117,16 +117,17 @@ class JudgeConfig:
     collisions: str = ""
 
 
-def judge_control_period(simulation: SimulationConfig, timestep: float) -> int:
+def judge_control_period(simulation: SimulationConfig, timestep: float, *, who: str = "[judge]",
+                         keeps: str = "the judge keeps the period the controller trained with") -> int:
     """The control period in steps of ``timestep`` that lasts as long as ``simulation``'s (its
     control_period steps of its timestep); UserError where ``timestep`` does not divide it: the
-    judge would otherwise show the controller another period than the one it trained with."""
+    judge (or ``who``) would otherwise show the controller another period than the one it trained with."""
     period = simulation.control_seconds
     steps = period / timestep
     if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or round(steps) < 1:
-        raise UserError(f"[judge] timestep {timestep:g} s does not divide the control period of "
+        raise UserError(f"{who} timestep {timestep:g} s does not divide the control period of "
                         f"{period * 1000:g} ms ([simulation] control_period {simulation.control_period} x timestep "
-                        f"{simulation.timestep:g} s): the judge keeps the period the controller trained with")
+                        f"{simulation.timestep:g} s): {keeps}")
     return int(round(steps))
 
 
