@@ -388,6 +388,11 @@ def test_a_folder_left_with_only_its_lock_takes_a_new_run_and_a_held_lock_refuse
             assert code == 1 and err.count("\n") == 1 and "is in use by another decloco train process" in err, err
             assert [path.name for path in held.iterdir()] == [".lock"]
 
+    odd = tmp_path / "odd"
+    (odd / ".lock").mkdir(parents=True)  # a lock that cannot be opened: one line, not a traceback
+    code, _, err = run_cli("train", "--preset", "smoke", "--out", str(odd))
+    assert code == 1 and err.count("\n") == 1 and "cannot open the run directory's lock" in err, err
+
     used = tmp_path / "used"
     used.mkdir()
     (used / ".lock").touch()
@@ -398,3 +403,24 @@ def test_a_folder_left_with_only_its_lock_takes_a_new_run_and_a_held_lock_refuse
         code, _, err = run_cli(*args)
         assert code == 1 and "already exists and is not empty" in err and hint in err, err
         assert sorted(path.name for path in used.iterdir()) == [".lock", "notes.txt"]
+
+
+def test_a_run_directory_that_fails_to_write_its_config_lets_go_of_its_lock(tmp_path, monkeypatch):
+    """A full disk at the config: the error, and the lock released, so that the same process (a
+    notebook) can try the same folder again, and finds it free."""
+    from decloco.errors import UserError
+    from decloco.evolution import rundir
+
+    config, path = load_config(preset="smoke"), tmp_path / "run"
+
+    def full(*args, **kwargs):
+        raise UserError("no space left on device")
+
+    with monkeypatch.context() as patch:
+        patch.setattr(rundir, "atomic_write_text", full)
+        with pytest.raises(UserError, match="no space left") as failed:
+            rundir.RunDirectory.create(path, config)
+    assert [entry.name for entry in path.iterdir()] == [".lock"]
+    # the failure's traceback is still held (as a notebook holds its last one), and with it its frames
+    with rundir.RunDirectory.create(path, config) as run:
+        assert (run.path / "config.toml").is_file() and failed.traceback

@@ -179,8 +179,12 @@ class RunDirectory(Observer):
         except OSError as error:
             raise UserError(f"{path}: cannot create the run directory ({error.strerror or error})") from None
         run = cls(path, config, [body.name for body in config.bodies()], [])
-        run.write_config()
-        run._rewrite_csv()
+        try:
+            run.write_config()
+            run._rewrite_csv()
+        except BaseException:
+            run.close()  # a retry in this process (a notebook) must not find the folder in use by itself
+            raise
         return run
 
     @classmethod
@@ -355,7 +359,10 @@ def check_new_run_directory(path: str | Path, resume: str = "or continue that ru
 
 def _lock(path: Path):
     """Hold an exclusive lock on the run directory for this process's lifetime (released on kill)."""
-    stream = open(path / LOCK_FILE, "a")
+    try:
+        stream = open(path / LOCK_FILE, "a")
+    except OSError as error:
+        raise UserError(f"{path / LOCK_FILE}: cannot open the run directory's lock ({error.strerror or error})") from None
     try:
         fcntl.flock(stream, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
