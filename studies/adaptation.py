@@ -6,9 +6,9 @@
 
 Every job is one run directory, studies/adaptation/PHASE/METHOD/BODY-sSEED, trained by the
 `adapt` preset's search (SNES, 32 solutions a generation on implicitfast, 2 perturbed episodes
-per solution, judged on RK4; 24 generations in the pilot, the preset's 20 in the study), resumed where a checkpoint exists and skipped where the run is finished. Each
-run also measures its centre every 4 generations on 16 perturbed RK4 episodes ([run]
-center_every = 4; the measure consumes nothing of the search's random streams, so the search
+per solution, judged on RK4; 24 generations in the pilot, the preset's 16 in the study), resumed where a checkpoint exists and skipped where the run is finished. Each
+run also measures its centre every 4 generations in the pilot and every 5 in the study, on 16
+perturbed RK4 episodes ([run] center_every, ``CENTER_EVERY``; the measure consumes nothing of the search's random streams, so the search
 and its best.json are those of `decloco adapt` with the preset's defaults): the curves of median
 dx against physics steps. The zero-shot point (generation 0, no search) is the start itself,
 measured by `decloco evaluate` on 16 perturbed RK4 episodes.

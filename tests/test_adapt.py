@@ -322,6 +322,22 @@ def test_the_comparison_is_at_equal_steps_and_its_section_says_so(study):
     assert "of 1 held-out bodies" in lines
 
 
+def test_the_goal_counts_bodies_not_body_seed_pairs():
+    """Two seeds a body: a held-out body is there when half its seeds are, and both test bodies
+    count once each (with pairs, 3 of 6 held-out pairs and 4 test pairs for 2 bodies: 'not both')."""
+    from decloco.reporting.adaptation import AdaptedRun, Method, goal
+
+    finals = {"a": (0.6, 0.7), "b": (0.6, 0.1), "c": (0.2, 0.1), "babyb": (0.6, 0.9), "gecko": (0.5, 0.8)}
+    method = Method("m", {(body, seed): AdaptedRun(body, seed, ((0, 0.0), (10, dx)), dx, 10, 1.0, "x", "all")
+                          for body, values in finals.items() for seed, dx in enumerate(values)})
+    share, tests, counted = goal(method, None, ["a", "b", "c"], ["babyb", "gecko"])
+    assert (share, tests, counted) == (pytest.approx(2 / 3), True, 3)
+    # a specialist below 0.5 m: 80 % of it is enough, for that body and seed
+    ceiling = Method("s", {("c", 0): AdaptedRun("c", 0, ((10, 0.24),), 0.24, 10, 1.0, "", ""),
+                           ("c", 1): AdaptedRun("c", 1, ((10, 0.1),), 0.1, 10, 1.0, "", "")})
+    assert goal(method, ceiling, ["a", "b", "c"], ["babyb", "gecko"])[0] == pytest.approx(1.0)
+
+
 def test_the_bootstrap_interval_holds_the_median_and_narrows_with_more_bodies():
     from decloco.reporting.adaptation import interval
 

@@ -45,6 +45,7 @@ class AdaptedRun:
     source: str  # the [adapt] source, "" from scratch
     space: str
     controller: str = ""  # the run's controller kind (its colour in figures)
+    remeasured: bool = False  # final: re-measured on fresh episodes (judged), not the selection's own
 
 
 @dataclass
@@ -84,7 +85,7 @@ def read_adaptation(folder: str | Path, judged: dict[str, float] | None = None) 
             adapted = _read_run(run_dir)
             key = f"{method_dir.name}/{run_dir.name}"
             if adapted is not None and judged is not None and key in judged:
-                adapted = dataclasses.replace(adapted, final=judged[key],
+                adapted = dataclasses.replace(adapted, final=judged[key], remeasured=True,
                                               curve=(*adapted.curve[:-1], (adapted.steps, judged[key])))
             if adapted is not None:
                 method.runs[(adapted.body, adapted.seed)] = adapted
@@ -178,8 +179,9 @@ def shares(method: Method, budget: int) -> dict[float, float]:
 
 
 def goal(method: Method, ceiling: Method | None, held_out: list[str], test: list[str]) -> tuple[float, bool, int]:
-    """(share of the held-out bodies at the goal, both test bodies there, bodies counted): a body
-    is there at a median >= 0.5 m, or >= 80 % of its specialist's where that is below 0.5 m."""
+    """(share of the held-out bodies at the goal, both test bodies there, bodies counted): a run
+    is there at a median >= 0.5 m, or >= 80 % of its specialist's where that is below 0.5 m (the
+    specialist of its body and seed); a body, when at least half of its seeds' runs are."""
 
     def there(key) -> bool:
         dx = method.runs[key].final
@@ -189,20 +191,28 @@ def goal(method: Method, ceiling: Method | None, held_out: list[str], test: list
             return dx >= 0.8 * ceiling.runs[key].final and ceiling.runs[key].final > 0
         return False
 
-    held = [key for key in method.runs if key[0] in held_out]
-    share = float(np.mean([there(key) for key in held])) if held else math.nan
-    tests = [key for key in method.runs if key[0] in test]
-    return share, len(tests) == len(test) and all(there(key) for key in tests), len(held)
+    def body_there(body: str) -> bool:
+        return float(np.mean([there(key) for key in method.runs if key[0] == body])) >= 0.5
+
+    held = sorted({key[0] for key in method.runs if key[0] in held_out})
+    share = float(np.mean([body_there(body) for body in held])) if held else math.nan
+    tests = {key[0] for key in method.runs if key[0] in test}
+    return share, tests == set(test) and all(body_there(body) for body in tests), len(held)
 
 
 def section(methods: dict[str, Method], pairs: list[tuple[str, str]], ceiling: str | None,
             held_out: list[str], test: list[str], minutes: float, figure: str | None = None) -> list[str]:
     """The report's section "A body it has never seen, after N minutes", as markdown lines."""
     lines = [f"## A body it has never seen, after {minutes:g} minutes", ""]
+    runs = [run for method in methods.values() for run in method.runs.values()]
+    unjudged = sum(not run.remeasured for run in runs)
     lines += ["Each body's median forward displacement dx (m, 6 s) over 16 micro-perturbed RK4 episodes: the start "
               "(zero-shot) at 0 steps and the search's centre every few generations, as the runs measured them; at "
               "the end the selected model (best.json), re-measured on 16 fresh episodes (`decloco evaluate`'s "
-              "draws, not the ones it was selected on, where it won among 5 candidates). Steps are the search's physics steps "
+              "draws, not the ones it was selected on, where it won among its candidates: the final centre, the "
+              "best samples and, adapting, the start)"
+              + (f"; {unjudged} of the {len(runs)} runs not re-measured yet: their selection's own number" if unjudged
+                 else "") + ". Steps are the search's physics steps "
               "(implicitfast, 1 ms). Intervals: 95 % percentile bootstrap over bodies (scipy.stats.bootstrap, "
               f"{BOOTSTRAP_RESAMPLES:,} resamples).", ""]
     if figure:
