@@ -51,14 +51,14 @@ def pool_bodies() -> list[str]:
 
 def specialist(body: str) -> None:
     folder = ROOT / "specialists" / body
-    if (folder / "best.json").is_file() and '"selected"' in (folder / "best.json").read_text():
+    if selected(folder):
         return
     if (folder / "checkpoint.pkl").is_file():
         command = [DECLOCO, "train", "--resume", str(folder), "--threads", "1"]
     else:
         folder.parent.mkdir(parents=True, exist_ok=True)
         command = [DECLOCO, "adapt", SOURCE, "--body", body, "--threads", "1", "--out", str(folder)]
-    subprocess.run(command, check=True)
+    subprocess.run(command, check=True, cwd=REPO)  # SOURCE names a shipped model, not a path of the caller's
 
 
 def selected(folder: Path) -> bool:

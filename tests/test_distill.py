@@ -13,7 +13,7 @@ from decloco.errors import UserError
 from decloco.evolution.distill import distil, imitation_loss, record
 from decloco.simulation import Engine, SimulationConfig
 
-SHORT = SimulationConfig(seconds=0.3)  # 17 control periods
+SHORT = SimulationConfig(seconds=0.3)  # 18 control periods (17 ms each)
 
 
 @pytest.fixture(scope="module")
@@ -91,3 +91,9 @@ def test_distil_refuses_nothing_to_imitate_and_a_start_of_another_size(spider):
     trajectory = record(controller, _params(controller, 0), spider, SHORT)
     with pytest.raises(UserError, match="parameters, the start has 3"):
         distil(controller, np.zeros(3), [trajectory])
+
+
+def test_imitating_nothing_is_refused_in_one_line():
+    controller = make_controller("wave")
+    with pytest.raises(UserError, match="no trajectories to imitate"):
+        imitation_loss(controller, np.zeros(controller.num_params), [])

@@ -81,6 +81,8 @@ def imitation_loss(controller: Controller, params: np.ndarray, trajectories: Seq
     """(E,) for each row of ``params`` (E x num_params): the mean over ``trajectories`` of the
     mean squared difference between its targets and the specialist's, replaying the specialist's
     observations step by step."""
+    if not trajectories:
+        raise UserError("no trajectories to imitate: record at least one specialist's episode")
     params = np.atleast_2d(np.asarray(params, dtype=np.float64))
     rows = len(params)
     loss = np.zeros(rows)
