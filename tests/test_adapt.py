@@ -361,3 +361,13 @@ def test_the_manuals_adaptation_sections_are_the_committed_runs_own_numbers(phas
     page = (ROOT / "docs" / "adaptation.md").read_text()
     assert driver.docs_block(phase) in page  # regenerate with: studies/adaptation.py publish PHASE
     assert (ROOT / "docs" / "adaptation" / f"{phase}-curves.png").is_file()
+
+
+def test_the_default_folder_is_one_plain_name_under_runs(tmp_path, monkeypatch):
+    from decloco.cli.adapt import default_adapt_directory
+
+    monkeypatch.chdir(tmp_path)
+    path = default_adapt_directory("studies/x/best.json", ["my robot:v2", "gecko"])
+    assert path.parent == Path("runs") and path.name.startswith("adapt-x-my-robot-v2-")
+    path = default_adapt_directory("../models/.wave.json", [".hidden"])
+    assert path.parent == Path("runs") and path.name.startswith("adapt-wave-hidden-")

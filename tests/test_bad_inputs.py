@@ -89,11 +89,14 @@ def work(tmp_path_factory) -> Path:
     (files / "rotation-int.json").write_text(json.dumps(rotation).replace(str(9 * 10**30), "9" * 400))
     (files / "extra-key.json").write_text(json.dumps({"colour": "red", **HINGE}))
     (files / "name42.json").write_text(json.dumps({"name": 42, **HINGE}))
+    (files / "escape.json").write_text(json.dumps({"name": "../../escaped", **HINGE}))
+    (files / "dots.json").write_text(json.dumps({"name": "..", **HINGE}))
     (files / "hinges-one.json").write_text(json.dumps({"hinges": "one", **HINGE}))
     configs = {
         "huge-seconds": "[simulation]\nseconds = 1e9\n",
         "long-period": "[simulation]\ncontrol_period = 100000\n",
         "short": "[simulation]\nseconds = 0.01\n",
+        "radius": "[optimizer]\nradius_init = 1e300\n",
         "top-level": "popsize = 8\n",
         "bogus": "[run]\nbogus = 1\n",
         "huge-generations": "[run]\ngenerations = 1000000000000000000\n",
@@ -209,6 +212,12 @@ CASES = {
     "a control period longer than the run's episode": (["evaluate", "{W}/files/period-params.json"], "[simulation] seconds (0.5) must be longer than one control period", 1),
     "unknown top-level key": (["bodies", "show", "{W}/files/extra-key.json"], "unknown top-level key 'colour'", 1),
     "a number as the name": (["bodies", "show", "{W}/files/name42.json"], "name must be a non-empty string, got 42", 1),
+    # a body's name names files (the gait video, adapt's default folder): a path in it wrote outside the run
+    "a path as the name": (["adapt", "generalist", "--body", "{W}/files/escape.json"], "name '../../escaped' is not a plain name", 1),
+    "dots as the name": (["bodies", "show", "{W}/files/dots.json"], "name '..' is not a plain name", 1),
+    "a huge radius": (["adapt", "generalist", "--body", "spider", "--radius", "1e300", "--out", "{W}/new"], "--radius must be at most 1e+06, got 1e+300", 1),
+    "a huge radius in a config": (["train", "--preset", "smoke", "--config", "{W}/files/radius.toml", "--out", "{W}/new"], "[optimizer] radius_init must be at most 1e+06", 1),
+    "no bodies generated": (["adapt", "generalist", "--body", "generated:0:1", "--out", "{W}/new"], "generated:N:S with N between 1 and 10000, got 0", 1),
     "one actor": (["train", "--preset", "smoke", "--actors", "1", "--out", "{W}/new"], "must be 0 (no Ray) or at least 2", 1),
     "one run twice in a group": (["report", "{W}/twice.toml", "--out", "{W}/r.md", "--models", "{W}/m"], "lists the run './R' twice", 1),
     "episode shorter than a control period": (["evaluate", "{W}/R", "--seconds", "0.01"], "longer than one control period", 1),

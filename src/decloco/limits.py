@@ -27,6 +27,7 @@ MAX_FRAME_SIDE = 4096  # pixels, each side of a video frame
 MAX_REPEATS = 1000  # episodes per (solution, body) in training, selection and evaluation
 MAX_CANDIDATES = 100  # measured at the end of a run
 MAX_PERTURBATION = 0.1  # rad: a micro-perturbation is far below this
+MAX_RADIUS = 1e6  # the search's initial spread ([optimizer] radius_init): parameters live in about (-1, 1)
 _GIB = 2**30
 
 

@@ -50,6 +50,10 @@ def load_body_file(path: str | Path) -> Body:
     name = data.get("name", path.stem)
     if not isinstance(name, str) or not name.strip():
         raise BodyError(f"{path}: name must be a non-empty string, got {name!r}")
+    if any(char in name for char in "/\\\0") or name.strip() in (".", ".."):
+        # names become file names (a run's gait video, a default run directory): no path in them
+        raise BodyError(f"{path}: name {name!r} is not a plain name: a body's name names files (a run's "
+                        "gait-NAME.mp4), so it holds no '/' or '\\' and is not '.' or '..'")
     if name in standard_names():
         source = "its \"name\"" if "name" in data else "the file's name"
         raise BodyError(f"{path}: {source} makes it {name!r}, the name of a standard body; give the file body "

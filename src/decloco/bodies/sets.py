@@ -106,6 +106,9 @@ def _expand(token: str, training: Sequence[str]) -> list[Body]:
         match = GENERATED.fullmatch(token)
         if match is None:
             raise BodyError(f"{token!r}: a generated set is generated:N:S, N bodies (1..{MAX_COUNT}) of seed S")
+        if not 1 <= int(match[1]) <= MAX_COUNT:  # (generate_bodies would name bodies generate's --count)
+            raise BodyError(f"{token!r}: a generated set is generated:N:S with N between 1 and {MAX_COUNT}, "
+                            f"got {int(match[1])}")
         return generate_bodies(int(match[1]), int(match[2]))
     path = Path(token)
     named = GENERATED_BODY.fullmatch(token)

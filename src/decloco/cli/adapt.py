@@ -84,7 +84,8 @@ def adapt_command(source, bodies, out, space, radius, generations, popsize, seed
 
 # The settings adapt's flags set, and the flag that names each in an error.
 FLAGS = {"[run] bodies": "--body", "[run] log": "--log", "[run] threads": "--threads", "[run] popsize": "--popsize",
-         "[run] seed": "--seed", "[run] generations": "--generations", "[adapt] space": "--space"}
+         "[run] seed": "--seed", "[run] generations": "--generations", "[adapt] space": "--space",
+         "[optimizer] radius_init": "--radius"}
 
 
 def _named_after_flag(error: UserError) -> UserError:
@@ -103,5 +104,6 @@ def default_adapt_directory(source: str, bodies: list[str]) -> Path:
     path = Path(source.rstrip("/"))
     if path.suffix == ".json" and path.stem == "best":  # a run's best.json: the run's name
         path = path.parent
-    stem = re.sub(r"[^A-Za-z0-9_.-]+", "-", path.stem or "source")
-    return unique_run_directory(f"adapt-{stem}-{bodies[0]}")
+    stem, body = (re.sub(r"[^A-Za-z0-9_.-]+", "-", name).strip(".") or fallback  # a file name: no "/", no ".."
+                  for name, fallback in ((path.stem, "source"), (bodies[0], "body")))
+    return unique_run_directory(f"adapt-{stem}-{body}")

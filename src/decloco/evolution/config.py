@@ -45,7 +45,8 @@ from decloco.controllers.adaptation import SPACES, SearchSpace, search_space
 from decloco.errors import UserError
 from decloco.fitness import FitnessConfig
 from decloco.limits import (MAX_CANDIDATES, MAX_GENERATIONS, MAX_HIDDEN, MAX_NEIGHBOURS, MAX_PERTURBATION,
-                            MAX_POPSIZE, MAX_REPEATS, MAX_SINUSOIDS, MAX_THREADS, check_batch, check_episode)
+                            MAX_POPSIZE, MAX_RADIUS, MAX_REPEATS, MAX_SINUSOIDS, MAX_THREADS, check_batch,
+                            check_episode)
 from decloco.simulation import SimulationConfig
 from decloco.simulation.engine import WARP_DEVICES
 from decloco.simulation.factory import BACKENDS
@@ -218,6 +219,7 @@ _MOST = {
     ("run", "actors"): MAX_POPSIZE, ("run", "neighbours"): MAX_NEIGHBOURS, ("run", "sinusoids"): MAX_SINUSOIDS,
     ("run", "hidden"): MAX_HIDDEN, ("run", "center_every"): MAX_GENERATIONS, ("run", "candidates"): MAX_CANDIDATES,
     ("run", "select_repeats"): MAX_REPEATS, ("fitness", "repeats"): MAX_REPEATS,
+    ("optimizer", "radius_init"): MAX_RADIUS,  # far above it, EvoTorch's radius**2 overflows (a traceback)
 }
 _POSITIVE = {("simulation", "seconds"), ("simulation", "timestep"), ("optimizer", "radius_init"), ("optimizer", "max_speed"),
              ("optimizer", "center_learning_rate")}
@@ -435,6 +437,9 @@ def _checked_value(section: str, key: str, value: Any, kind: type) -> Any:
             raise UserError(f"{where} must be positive, got {value!r}")
         if (section, key) in _NON_NEGATIVE and value < 0:
             raise UserError(f"{where} must not be negative, got {value!r}")
+        most = _MOST.get((section, key))
+        if most is not None and value > most:
+            raise UserError(f"{where} must be at most {most:g}, got {value:g}")
         return value
     if kind is str:
         if not isinstance(value, str):
