@@ -193,11 +193,46 @@ def test_enospc_at_a_checkpoint_stops_the_run_in_one_line_and_it_resumes_exactly
     monkeypatch.undo()
     lines = stderr.strip().splitlines()
     assert code == 1 and len(lines) == 1 and "No space left on device" in lines[0] and "--resume" in lines[0]
+    assert "make room, then decloco train --resume" in lines[0]
     assert read_checkpoint(run / "checkpoint.pkl").generation == 1
     code, _, stderr = run_cli("train", "--resume", str(run), "--threads", "1")
     assert code == 0, stderr
     assert rows(run) == rows(reference)
     assert comparable(run, "best.json") == comparable(reference, "best.json")
+
+
+def test_a_resume_that_cannot_write_says_what_to_do_by_the_cause(tmp_path, smoke3, run_cli, monkeypatch):
+    """Room for a full disk, the right to write for a permission, else what the message names: a
+    resume that cannot record its config (EACCES injected at its fsync; root writes anyway), or
+    whose generations.csv is a folder, stops in one line and loses nothing."""
+    run = tmp_path / "run"
+    assert run_cli("train", "--preset", "smoke", "--config", str(smoke3), "--threads", "1", "--generations", "1",
+                   "--out", str(run))[0] == 0
+    real_fsync = os.fsync
+
+    def denied(fd):
+        if ".config.toml." in os.readlink(f"/proc/self/fd/{fd}"):
+            raise OSError(errno.EACCES, os.strerror(errno.EACCES))
+        real_fsync(fd)
+
+    with monkeypatch.context() as patch:
+        patch.setattr(os, "fsync", denied)
+        code, _, stderr = run_cli("train", "--resume", str(run), "--generations", "3", "--threads", "1")
+    lines = stderr.strip().splitlines()
+    assert code == 1 and len(lines) == 1 and "Permission denied" in lines[0], stderr
+    assert f"make it writable, then decloco train --resume {run}" in lines[0] and "make room" not in lines[0]
+    csv_file = run / "generations.csv"
+    kept = csv_file.read_bytes()
+    csv_file.unlink()
+    csv_file.mkdir()
+    code, _, stderr = run_cli("train", "--resume", str(run), "--generations", "3", "--threads", "1")
+    lines = stderr.strip().splitlines()
+    assert code == 1 and len(lines) == 1 and "generations.csv: a directory" in lines[0], stderr
+    assert "put that right, then decloco train --resume" in lines[0] and "make room" not in lines[0]
+    csv_file.rmdir()
+    csv_file.write_bytes(kept)
+    assert run_cli("train", "--resume", str(run), "--generations", "3", "--threads", "1")[0] == 0
+    assert read_checkpoint(run / "checkpoint.pkl").generation == 3
 
 
 def test_enospc_at_a_report_leaves_the_previous_one_whole(tmp_path, monkeypatch, reference, run_cli):

@@ -9,6 +9,7 @@ one line before anything is written, since replacing it with a file is never wha
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import stat
 import tempfile
@@ -16,6 +17,24 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from decloco.errors import UserError
+
+
+def write_error(message: str, error: OSError) -> UserError:
+    """UserError(message) keeping the OSError's errno, which ``remedy`` reads."""
+    problem = UserError(message)
+    problem.errno = error.errno
+    return problem
+
+
+def remedy(error: UserError) -> str:
+    """What to do about a write that failed, by its cause: room for a full disk or quota, the
+    right to write for a permission or a read-only disk, else to put right what the message names."""
+    code = getattr(error, "errno", None)
+    if code in (errno.ENOSPC, errno.EDQUOT):
+        return "make room"
+    if code in (errno.EACCES, errno.EPERM, errno.EROFS):
+        return "make it writable"
+    return "put that right"
 
 
 def output_target(path: str | Path) -> Path:
@@ -27,7 +46,7 @@ def output_target(path: str | Path) -> Path:
     except FileNotFoundError:
         return target
     except OSError as error:
-        raise UserError(f"{path}: cannot write there ({error.strerror or error})") from None
+        raise write_error(f"{path}: cannot write there ({error.strerror or error})", error) from None
     if not stat.S_ISREG(mode):
         kind = "a directory" if stat.S_ISDIR(mode) else "not a regular file (a FIFO, device or socket)"
         raise UserError(f"{path}: {kind}; decloco only writes regular files, give a file path")
@@ -45,7 +64,7 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
         target.parent.mkdir(parents=True, exist_ok=True)
         handle, temporary = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=target.suffix)
     except OSError as error:
-        raise UserError(f"{path}: cannot write there ({error.strerror or error})") from None
+        raise write_error(f"{path}: cannot write there ({error.strerror or error})", error) from None
     os.close(handle)
     try:
         yield Path(temporary)
@@ -56,8 +75,8 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
         os.replace(temporary, target)
     except OSError as error:  # a full disk (ENOSPC), a quota, an I/O error: the old file stays whole
         Path(temporary).unlink(missing_ok=True)
-        raise UserError(f"{path}: cannot write ({error.strerror or error}); the previous file, if any, "
-                        "is unchanged") from None
+        raise write_error(f"{path}: cannot write ({error.strerror or error}); the previous file, if any, "
+                          "is unchanged", error) from None
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
@@ -77,4 +96,4 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
                 stream.flush()
                 os.fsync(stream.fileno())
         except OSError as error:
-            raise UserError(f"{path}: cannot write ({error.strerror or error})") from None
+            raise write_error(f"{path}: cannot write ({error.strerror or error})", error) from None

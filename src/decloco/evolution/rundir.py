@@ -37,7 +37,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from decloco.atomic import atomic_write_bytes, atomic_write_text
+from decloco.atomic import atomic_write_bytes, atomic_write_text, remedy, write_error
 from decloco.controllers import write_params
 from decloco.errors import RunStopped, UserError
 from decloco.evolution.config import Config, config_from_dict
@@ -163,7 +163,7 @@ class RunDirectory(Observer):
 
     def _stopped(self, error: UserError) -> str:
         return (f"{error}: the run stopped; {self.path} holds every generation up to its checkpoint "
-                f"({self.checkpointed or 0}); make room, then decloco train --resume {self.path}")
+                f"({self.checkpointed or 0}); {remedy(error)}, then decloco train --resume {self.path}")
 
     def _pickled_state(self) -> bytes:
         if self._state is None:
@@ -226,7 +226,7 @@ class RunDirectory(Observer):
                 stream.flush()
                 os.fsync(stream.fileno())
         except OSError as error:  # half a row may be on disk: a resume cuts the CSV back to the checkpoint's
-            raise UserError(f"{self.path / CSV_FILE}: cannot write ({error.strerror or error})") from None
+            raise write_error(f"{self.path / CSV_FILE}: cannot write ({error.strerror or error})", error) from None
         self.rows.append(row)
         if stats.new_best is not None:
             self.write_best(BEST_FILE, stats.new_best, kind="best ever")

@@ -13,6 +13,7 @@ import contextlib
 import pickle
 from pathlib import Path
 
+from decloco.atomic import remedy
 from decloco.errors import RunStopped, UserError
 from decloco.evolution.cluster import cluster_address, ray_session
 from decloco.evolution.config import Config, config_from_dict
@@ -74,7 +75,7 @@ def resume(path: str | Path, *, generations: int | None = None, threads: int | N
             run.set_config(config)
             run.rewind(training.best, training.generation)
         except UserError as error:  # cannot write (a full disk): every file is still the checkpoint's or whole
-            raise RunStopped(f"{error}: nothing of the run was lost; make room, then decloco train --resume "
+            raise RunStopped(f"{error}: nothing of the run was lost; {remedy(error)}, then decloco train --resume "
                              f"{run.path}") from None
         _drive(run, training, where, observers)
     return run.path
