@@ -163,6 +163,28 @@ def test_an_adaptation_records_its_start_and_begins_there():
     assert config.run.controller == "scn0" and config.run.bodies == ("gen-9-0001",)
 
 
+def test_the_search_keeps_the_starts_control_step_in_seconds_whatever_its_timestep(tmp_path):
+    """A start trained at 2 ms steps with a 17-step period (34 ms a control step) is searched on the
+    preset's 1 ms steps with a 34-step period: its sinusoids keep their tempo. A period the search's
+    timestep does not divide is refused in one line, naming the start."""
+    document = json.loads(shipped_path("generalist").read_text())
+    for timestep, period in ((0.002, 17), (0.0015, 17)):
+        document["config"]["simulation"].update(timestep=timestep, control_period=period)
+        source = tmp_path / f"start-{timestep}.json"
+        source.write_text(json.dumps(document))
+        if timestep == 0.002:
+            config = adaptation_config(str(source), "spider")
+            assert config.simulation.timestep == 0.001 and config.simulation.control_period == 34
+            assert config.simulation.control_seconds == pytest.approx(0.034, abs=1e-12)
+            assert config.judge_simulation.control_period == 34  # the judge's RK4 at 1 ms: the same step
+            again = adaptation_config(str(source), "spider", sections={"simulation": {"timestep": 0.0005}})
+            assert again.simulation.control_period == 68
+        else:
+            with pytest.raises(UserError, match=r"start-0\.0015\.json: the search's timestep 0\.001 s does not "
+                                                r"divide the control period of 25\.5 ms"):
+                adaptation_config(str(source), "spider")
+
+
 @pytest.fixture(scope="module")
 def adapted(tmp_path_factory):
     """One tiny adaptation (2 generations of 4, 0.5-s episodes) and the same stopped after 1 and resumed."""
@@ -300,6 +322,22 @@ def test_the_comparison_is_at_equal_steps_and_its_section_says_so(study):
     assert "of 1 held-out bodies" in lines
 
 
+def test_the_goal_counts_bodies_not_body_seed_pairs():
+    """Two seeds a body: a held-out body is there when half its seeds are, and both test bodies
+    count once each (with pairs, 3 of 6 held-out pairs and 4 test pairs for 2 bodies: 'not both')."""
+    from decloco.reporting.adaptation import AdaptedRun, Method, goal
+
+    finals = {"a": (0.6, 0.7), "b": (0.6, 0.1), "c": (0.2, 0.1), "babyb": (0.6, 0.9), "gecko": (0.5, 0.8)}
+    method = Method("m", {(body, seed): AdaptedRun(body, seed, ((0, 0.0), (10, dx)), dx, 10, 1.0, "x", "all")
+                          for body, values in finals.items() for seed, dx in enumerate(values)})
+    share, tests, counted = goal(method, None, ["a", "b", "c"], ["babyb", "gecko"])
+    assert (share, tests, counted) == (pytest.approx(2 / 3), True, 3)
+    # a specialist below 0.5 m: 80 % of it is enough, for that body and seed
+    ceiling = Method("s", {("c", 0): AdaptedRun("c", 0, ((10, 0.24),), 0.24, 10, 1.0, "", ""),
+                           ("c", 1): AdaptedRun("c", 1, ((10, 0.1),), 0.1, 10, 1.0, "", "")})
+    assert goal(method, ceiling, ["a", "b", "c"], ["babyb", "gecko"])[0] == pytest.approx(1.0)
+
+
 def test_the_bootstrap_interval_holds_the_median_and_narrows_with_more_bodies():
     from decloco.reporting.adaptation import interval
 
@@ -323,3 +361,13 @@ def test_the_manuals_adaptation_sections_are_the_committed_runs_own_numbers(phas
     page = (ROOT / "docs" / "adaptation.md").read_text()
     assert driver.docs_block(phase) in page  # regenerate with: studies/adaptation.py publish PHASE
     assert (ROOT / "docs" / "adaptation" / f"{phase}-curves.png").is_file()
+
+
+def test_the_default_folder_is_one_plain_name_under_runs(tmp_path, monkeypatch):
+    from decloco.cli.adapt import default_adapt_directory
+
+    monkeypatch.chdir(tmp_path)
+    path = default_adapt_directory("studies/x/best.json", ["my robot:v2", "gecko"])
+    assert path.parent == Path("runs") and path.name.startswith("adapt-x-my-robot-v2-")
+    path = default_adapt_directory("../models/.wave.json", [".hidden"])
+    assert path.parent == Path("runs") and path.name.startswith("adapt-wave-hidden-")

@@ -45,7 +45,8 @@ from decloco.controllers.adaptation import SPACES, SearchSpace, search_space
 from decloco.errors import UserError
 from decloco.fitness import FitnessConfig
 from decloco.limits import (MAX_CANDIDATES, MAX_GENERATIONS, MAX_HIDDEN, MAX_NEIGHBOURS, MAX_PERTURBATION,
-                            MAX_POPSIZE, MAX_REPEATS, MAX_SINUSOIDS, MAX_THREADS, check_batch, check_episode)
+                            MAX_POPSIZE, MAX_RADIUS, MAX_REPEATS, MAX_SINUSOIDS, MAX_THREADS, check_batch,
+                            check_episode)
 from decloco.simulation import SimulationConfig
 from decloco.simulation.engine import WARP_DEVICES
 from decloco.simulation.factory import BACKENDS
@@ -117,16 +118,17 @@ class JudgeConfig:
     collisions: str = ""
 
 
-def judge_control_period(simulation: SimulationConfig, timestep: float) -> int:
+def judge_control_period(simulation: SimulationConfig, timestep: float, *, who: str = "[judge]",
+                         keeps: str = "the judge keeps the period the controller trained with") -> int:
     """The control period in steps of ``timestep`` that lasts as long as ``simulation``'s (its
     control_period steps of its timestep); UserError where ``timestep`` does not divide it: the
-    judge would otherwise show the controller another period than the one it trained with."""
+    judge (or ``who``) would otherwise show the controller another period than the one it trained with."""
     period = simulation.control_seconds
     steps = period / timestep
     if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or round(steps) < 1:
-        raise UserError(f"[judge] timestep {timestep:g} s does not divide the control period of "
+        raise UserError(f"{who} timestep {timestep:g} s does not divide the control period of "
                         f"{period * 1000:g} ms ([simulation] control_period {simulation.control_period} x timestep "
-                        f"{simulation.timestep:g} s): the judge keeps the period the controller trained with")
+                        f"{simulation.timestep:g} s): {keeps}")
     return int(round(steps))
 
 
@@ -217,6 +219,7 @@ _MOST = {
     ("run", "actors"): MAX_POPSIZE, ("run", "neighbours"): MAX_NEIGHBOURS, ("run", "sinusoids"): MAX_SINUSOIDS,
     ("run", "hidden"): MAX_HIDDEN, ("run", "center_every"): MAX_GENERATIONS, ("run", "candidates"): MAX_CANDIDATES,
     ("run", "select_repeats"): MAX_REPEATS, ("fitness", "repeats"): MAX_REPEATS,
+    ("optimizer", "radius_init"): MAX_RADIUS,  # far above it, EvoTorch's radius**2 overflows (a traceback)
 }
 _POSITIVE = {("simulation", "seconds"), ("simulation", "timestep"), ("optimizer", "radius_init"), ("optimizer", "max_speed"),
              ("optimizer", "center_learning_rate")}
@@ -434,6 +437,9 @@ def _checked_value(section: str, key: str, value: Any, kind: type) -> Any:
             raise UserError(f"{where} must be positive, got {value!r}")
         if (section, key) in _NON_NEGATIVE and value < 0:
             raise UserError(f"{where} must not be negative, got {value!r}")
+        most = _MOST.get((section, key))
+        if most is not None and value > most:
+            raise UserError(f"{where} must be at most {most:g}, got {value:g}")
         return value
     if kind is str:
         if not isinstance(value, str):

@@ -37,7 +37,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from decloco.atomic import atomic_write_bytes, atomic_write_text
+from decloco.atomic import atomic_write_bytes, atomic_write_text, remedy, write_error
 from decloco.controllers import write_params
 from decloco.errors import RunStopped, UserError
 from decloco.evolution.config import Config, config_from_dict
@@ -163,7 +163,7 @@ class RunDirectory(Observer):
 
     def _stopped(self, error: UserError) -> str:
         return (f"{error}: the run stopped; {self.path} holds every generation up to its checkpoint "
-                f"({self.checkpointed or 0}); make room, then decloco train --resume {self.path}")
+                f"({self.checkpointed or 0}); {remedy(error)}, then decloco train --resume {self.path}")
 
     def _pickled_state(self) -> bytes:
         if self._state is None:
@@ -179,8 +179,12 @@ class RunDirectory(Observer):
         except OSError as error:
             raise UserError(f"{path}: cannot create the run directory ({error.strerror or error})") from None
         run = cls(path, config, [body.name for body in config.bodies()], [])
-        run.write_config()
-        run._rewrite_csv()
+        try:
+            run.write_config()
+            run._rewrite_csv()
+        except BaseException:
+            run.close()  # a retry in this process (a notebook) must not find the folder in use by itself
+            raise
         return run
 
     @classmethod
@@ -222,7 +226,7 @@ class RunDirectory(Observer):
                 stream.flush()
                 os.fsync(stream.fileno())
         except OSError as error:  # half a row may be on disk: a resume cuts the CSV back to the checkpoint's
-            raise UserError(f"{self.path / CSV_FILE}: cannot write ({error.strerror or error})") from None
+            raise write_error(f"{self.path / CSV_FILE}: cannot write ({error.strerror or error})", error) from None
         self.rows.append(row)
         if stats.new_best is not None:
             self.write_best(BEST_FILE, stats.new_best, kind="best ever")
@@ -355,7 +359,10 @@ def check_new_run_directory(path: str | Path, resume: str = "or continue that ru
 
 def _lock(path: Path):
     """Hold an exclusive lock on the run directory for this process's lifetime (released on kill)."""
-    stream = open(path / LOCK_FILE, "a")
+    try:
+        stream = open(path / LOCK_FILE, "a")
+    except OSError as error:
+        raise UserError(f"{path / LOCK_FILE}: cannot open the run directory's lock ({error.strerror or error})") from None
     try:
         fcntl.flock(stream, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
