@@ -319,6 +319,51 @@ def test_a_cached_body_is_read_back_exactly_and_a_changed_setting_misses(tmp_pat
     assert cache.misses == 5
 
 
+def test_a_file_older_than_a_term_serves_what_it_holds_until_a_caller_requires_the_term(tmp_path, monkeypatch):
+    """A term added to the episodes since (net_turn) leaves an older file valid for its own terms,
+    and a body added to it keeps the file's bodies and layout; a caller that requires the term is
+    served nothing from it, and the file is then rewritten whole with the term, to the same bits."""
+    from decloco.controllers import make_controller, random_params
+    from decloco.reporting import evaluation
+    from decloco.reporting.episode_cache import EpisodeCache
+    from decloco.reporting.evaluation import evaluate_solutions, select_bodies
+    from decloco.simulation import SimulationConfig
+
+    controller, simulation = make_controller("decloco"), SimulationConfig(seconds=0.3)
+    params = random_params(controller, 1, seed=3)
+    cache = EpisodeCache(tmp_path / "cache")
+
+    def run(names, **options):
+        return evaluate_solutions(controller, params, select_bodies(names), simulation=simulation, repeats=2,
+                                  perturb=1e-4, threads=1, cache=cache, **options)
+
+    real = evaluation._simulate
+
+    def before_the_term(*args):  # the episodes as decloco wrote them before net_turn was a term
+        return {name: {term: values for term, values in terms.items() if term != "net_turn"}
+                for name, terms in real(*args).items()}
+
+    with monkeypatch.context() as patch:
+        patch.setattr(evaluation, "_simulate", before_the_term)
+        old = run("spider")
+    (path,) = cache.folder.iterdir()
+    assert "net_turn" not in old.bodies["spider"].terms and np.isnan(old.transfer()["train"]["median_abs_net_turn_deg"][0])
+    both = run("spider,babya")  # served for what it holds (checked: 0 stale), babya added in its layout
+    assert (cache.hits, cache.misses, cache.stale) == (1, 2, 0)
+    assert "net_turn" not in both.bodies["spider"].terms and "net_turn" not in EpisodeCache(cache.folder).load(
+        cache.key(controller, params, simulation, evaluation.FitnessConfig(), repeats=2, noise=None, perturb=1e-4,
+                  seed=0), select_bodies("babya"), simulation)["babya"]
+    required = run("spider,babya", require=("net_turn",))  # simulated again, the file rewritten whole
+    assert cache.misses == 4 and all("net_turn" in body.terms for body in required.bodies.values())
+    for term in old.bodies["spider"].terms:
+        assert np.array_equal(required.bodies["spider"].terms[term], old.bodies["spider"].terms[term])
+    again = EpisodeCache(cache.folder)
+    served = evaluate_solutions(controller, params, select_bodies("spider,babya"), simulation=simulation, repeats=2,
+                                perturb=1e-4, threads=1, cache=again, require=("net_turn",))
+    assert (again.hits, again.misses, again.stale) == (2, 0, 0) and list(cache.folder.iterdir()) == [path]
+    assert np.array_equal(served.bodies["babya"].terms["net_turn"], required.bodies["babya"].terms["net_turn"])
+
+
 def _cached_spider(cache, controller=None):
     from decloco.controllers import make_controller, random_params
     from decloco.reporting.evaluation import evaluate_solutions, select_bodies

@@ -327,11 +327,15 @@ class InputComparison:
     verdict: str  # 'carries better' | 'does not carry better' | 'undecided'
 
 
+def knows_its_body(controller: str) -> bool:
+    """A controller kind that adds something to DecLoco (docs/controllers.md): its groups are the
+    rows of "Which inputs let a shared controller carry to new bodies"."""
+    return CONTROLLERS.get(controller) is not None and bool(CONTROLLERS[controller].adds)
+
+
 def body_aware_groups(study: Study) -> list[Group]:
     """The transfer groups whose controller kind adds something to DecLoco (docs/controllers.md)."""
-    return [group for group in study.transfer_groups
-            if CONTROLLERS.get(group.runs[0].run.controller_name) is not None
-            and CONTROLLERS[group.runs[0].run.controller_name].adds]
+    return [group for group in study.transfer_groups if knows_its_body(group.runs[0].run.controller_name)]
 
 
 def input_comparisons(study: Study) -> list[InputComparison]:

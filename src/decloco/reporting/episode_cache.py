@@ -40,7 +40,7 @@ import io
 import json
 import platform
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
 
@@ -143,16 +143,22 @@ class EpisodeCache:
         return hashlib.sha256(description.encode()).hexdigest()[:24]
 
     def load(self, key: str, bodies: list[Body], simulation: SimulationConfig,
-             check: Callable[[Body], dict[str, np.ndarray]] | None = None) -> dict[str, dict[str, np.ndarray]]:
+             check: Callable[[Body], dict[str, np.ndarray]] | None = None,
+             require: Sequence[str] = ()) -> dict[str, dict[str, np.ndarray]]:
         """Body name -> term -> array for those of ``bodies`` stored under ``key``.
 
         check: ``check(body)`` re-simulates the last solution's first repeat on ``body`` (term ->
         1 x 1 array); the first time this process reads the file it is called on the first body
-        found, and a file whose episode differs in any bit is stale: nothing of it is served."""
+        found, and a file whose episode differs in any bit of a stored term is stale: nothing of it
+        is served. A term added to the episodes since a file was written (``check`` gives more
+        terms than it holds) leaves it valid for what it holds; require: terms the caller needs, so
+        that a file without one of them serves nothing (it is simulated again and rewritten whole)."""
         stored = self._read(key)
         if not stored or self._verdicts.get(key) is False:
             return {}
         names, dtypes = stored.pop("terms").tolist(), stored.pop("dtypes").tolist()
+        if not set(require) <= set(names):
+            return {}
         found = {}
         for body in bodies:
             stack = stored.get(body_key(body, simulation, self._models))
@@ -162,7 +168,7 @@ class EpisodeCache:
             body = next(body for body in bodies if body.name in found)
             again = check(body)
             self.checked += 1
-            self._verdicts[key] = sorted(again) == names and all(
+            self._verdicts[key] = set(names) <= set(again) and all(
                 np.array_equal(np.asarray(again[name], np.float64)[0, 0], stack_value, equal_nan=True)
                 for name, stack_value in ((name, found[body.name][name].astype(np.float64)[-1, 0]) for name in names))
             if not self._verdicts[key]:
@@ -171,15 +177,22 @@ class EpisodeCache:
         self.hits += len(found)
         return found
 
-    def store(self, key: str, bodies: list[tuple[Body, dict[str, np.ndarray]]], simulation: SimulationConfig) -> None:
-        """Add each (body, its terms) to the file of ``key`` (rewritten whole)."""
+    def store(self, key: str, bodies: list[tuple[Body, dict[str, np.ndarray]]], simulation: SimulationConfig,
+              require: Sequence[str] = ()) -> None:
+        """Add each (body, its terms) to the file of ``key`` (rewritten whole). A file older than a
+        term keeps its bodies and its layout, unless it lacks a term of ``require`` (``load``
+        served nothing from it): then it starts again, with every term."""
         if not bodies:
             return
         arrays = self._read(key) if self._verdicts.get(key) is not False else {}  # a stale file starts again
         first = bodies[0][1]
         names = sorted(first)
         if arrays and arrays["terms"].tolist() != names:
-            arrays = {}  # another layout of terms: start the file again
+            held = arrays["terms"].tolist()
+            if set(held) <= set(names) and set(require) <= set(held):
+                names = held
+            else:
+                arrays = {}  # another layout of terms, or one without a required term: start the file again
         arrays["terms"] = np.array(names)
         arrays["dtypes"] = np.array([np.asarray(first[name]).dtype.str for name in names])
         for body, terms in bodies:

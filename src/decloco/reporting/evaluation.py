@@ -143,9 +143,11 @@ class Report:
                 "median_displacement_xy": np.median(planar, axis=0).tolist(),
                 # moves (median planar distance >= 0.15 m) and goes forward (median dx > 0)
                 "share_moving_forward": ((planar >= TRANSFER_THRESHOLDS_M[0]) & (medians > 0)).mean(axis=0).tolist(),
-                # how far each body turns: the median over bodies of each body's median |net turn| (degrees)
-                "median_abs_net_turn_deg": np.degrees(np.median(np.stack([
-                    np.median(np.abs(body.terms["net_turn"]), axis=1) for body in members]), axis=0)).tolist(),
+                # how far each body turns: the median over bodies of each body's median |net turn|
+                # (degrees; NaN where a body's episodes came from a cache file older than the term)
+                "median_abs_net_turn_deg": (np.degrees(np.median(np.stack([
+                    np.median(np.abs(body.terms["net_turn"]), axis=1) for body in members]), axis=0)).tolist()
+                    if all("net_turn" in body.terms for body in members) else [math.nan] * self.solutions),
             }
         return summary
 
@@ -153,7 +155,7 @@ class Report:
         """The ``evaluate --json`` document (docs/evaluation.md), NaN as null; extra keys beside the fixed ones."""
         bodies = {}
         for name, body in self.bodies.items():
-            entry = {term: body.mean(term).tolist() for term in REPORTED_TERMS + EXTRA_TERMS}
+            entry = {term: body.mean(term).tolist() for term in REPORTED_TERMS + EXTRA_TERMS if term in body.terms}
             entry["diverged"] = body.terms["diverged"].sum(axis=1).astype(int).tolist()
             entry["spread"] = {term: body.spread(term).tolist() for term in REPORTED_TERMS}
             entry["group"] = body.group
@@ -187,7 +189,8 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
                        fitness: FitnessConfig = FitnessConfig(),
                        training: Sequence[str] = TRAIN_BODIES, repeats: int = 1,
                        noise: float | None = None, perturb: float | None = None, seed: int = 0,
-                       threads: int | None = None, cache: EpisodeCache | None = None) -> Report:
+                       threads: int | None = None, cache: EpisodeCache | None = None,
+                       require: Sequence[str] = ()) -> Report:
     """Run every row of ``params`` (solutions x num_params) ``repeats`` times on every body.
 
     perturb: a σ > 0 makes the repeats micro-perturbed episodes (``simulation.perturbation``:
@@ -195,7 +198,8 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
     deterministic episodes of the paper. noise (a robustness test, not combined with perturb):
     a σ ≥ 0 adds a uniform random initial yaw in [−π, π) and N(0, σ) noise on every joint target.
     cache: bodies it already holds for these settings are read, not simulated; the rest are
-    simulated in one engine call and added to it.
+    simulated in one engine call and added to it. require: terms the caller reads beyond those
+    every cached file holds (``net_turn``, added since): a file without them is simulated again.
     """
     params = np.atleast_2d(np.asarray(params, dtype=np.float64))
     if params.shape[1] != controller.num_params:
@@ -222,11 +226,12 @@ def evaluate_solutions(controller: Controller, params: np.ndarray, bodies: Seque
         """The cache's check of a stored file: the last solution's first repeat, simulated again."""
         return _simulate(controller, params[-1:], [body], simulation, fitness, 1, noise, perturb, seed, 1)[body.name]
 
-    stored = cache.load(key, list(bodies), simulation, check) if cache is not None else {}
+    stored = cache.load(key, list(bodies), simulation, check, require=require) if cache is not None else {}
     simulated = _simulate(controller, params, [body for body in bodies if body.name not in stored],
                           simulation, fitness, repeats, noise, perturb, seed, threads)
     if cache is not None:
-        cache.store(key, [(body, simulated[body.name]) for body in bodies if body.name in simulated], simulation)
+        cache.store(key, [(body, simulated[body.name]) for body in bodies if body.name in simulated], simulation,
+                    require=require)
     training = body_names(training)
     reports = {}
     for body in bodies:

@@ -28,7 +28,7 @@ from decloco.evolution.rundir import CSV_FILE
 from decloco.evolution.schedule import measured_bodies
 from decloco.reporting import figures, markdown
 from decloco.reporting.budget import budget_groups, kinetics
-from decloco.reporting.claims import GENERALIST, SIX, held_out_scores
+from decloco.reporting.claims import GENERALIST, SIX, held_out_scores, knows_its_body
 from decloco.reporting.episode_cache import EpisodeCache
 from decloco.reporting.evaluation import Report, evaluate_solutions, select_bodies
 from decloco.reporting.manifest import TRANSFER_ROLES, read_manifest
@@ -47,10 +47,10 @@ def load_study(manifest: str | Path, *, threads: int | None = None, cache: Episo
                    for name in measured[id(run)] if name not in bodies]
     every_body = select_bodies(",".join(bodies))
 
-    def rerun(best, shown, repeats=entries.repeats, perturb=entries.perturb) -> Report:
+    def rerun(best, shown, repeats=entries.repeats, perturb=entries.perturb, require=()) -> Report:
         return evaluate_solutions(best.controller, best.params[None], shown, simulation=best.simulation,
                                   fitness=best.fitness, training=best.training_bodies, repeats=repeats,
-                                  perturb=perturb, threads=threads, cache=cache)
+                                  perturb=perturb, threads=threads, cache=cache, require=require)
 
     groups = []
     for entry in entries.groups:
@@ -61,7 +61,9 @@ def load_study(manifest: str | Path, *, threads: int | None = None, cache: Episo
             # calibrations, previous models) need only the six goal bodies and their own training bodies.
             shown = every_body if entry.role in ("shipped", "baseline") else [
                 body for body in every_body if body.name in SIX or body.name in measured[id(run)]]
-            transfer = (rerun(run.best, list(entries.transfer), repeats=entries.transfer_repeats)
+            # the rows of "Which inputs ..." show how far each held-out body turns (net_turn)
+            transfer = (rerun(run.best, list(entries.transfer), repeats=entries.transfer_repeats,
+                              require=("net_turn",) if knows_its_body(run.controller_name) else ())
                         if entries.transfer and entry.role in TRANSFER_ROLES else None)
             group.runs.append(RunResult(run, rerun(run.best, shown + own), tuple(measured[id(run)]), transfer))
         groups.append(group)
