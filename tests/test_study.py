@@ -347,7 +347,7 @@ def test_a_file_older_than_a_term_serves_what_it_holds_until_a_caller_requires_t
         patch.setattr(evaluation, "_simulate", before_the_term)
         old = run("spider")
     (path,) = cache.folder.iterdir()
-    assert "net_turn" not in old.bodies["spider"].terms and np.isnan(old.transfer()["train"]["median_abs_net_turn_deg"][0])
+    assert "net_turn" not in old.bodies["spider"].terms and "median_abs_net_turn_deg" not in old.transfer()["train"]
     both = run("spider,babya")  # served for what it holds (checked: 0 stale), babya added in its layout
     assert (cache.hits, cache.misses, cache.stale) == (1, 2, 0)
     assert "net_turn" not in both.bodies["spider"].terms and "net_turn" not in EpisodeCache(cache.folder).load(

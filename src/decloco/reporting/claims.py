@@ -274,7 +274,7 @@ def _held_out_numbers(result) -> dict[str, float]:
     return {"held_out": result.held_out_median, "share_low": summary[f"share_at_least_{low:g}_m"][0],
             "share_high": summary[f"share_at_least_{high:g}_m"][0], "training": result.training_median,
             "held_out_xy": summary["median_displacement_xy"][0], "share_forward": summary["share_moving_forward"][0],
-            "held_out_turn": summary["median_abs_net_turn_deg"][0]}
+            "held_out_turn": summary.get("median_abs_net_turn_deg", [math.nan])[0]}
 
 
 def transfer_rows(study: Study) -> list[TransferRow]:

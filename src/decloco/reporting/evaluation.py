@@ -143,12 +143,11 @@ class Report:
                 "median_displacement_xy": np.median(planar, axis=0).tolist(),
                 # moves (median planar distance >= 0.15 m) and goes forward (median dx > 0)
                 "share_moving_forward": ((planar >= TRANSFER_THRESHOLDS_M[0]) & (medians > 0)).mean(axis=0).tolist(),
-                # how far each body turns: the median over bodies of each body's median |net turn|
-                # (degrees; NaN where a body's episodes came from a cache file older than the term)
-                "median_abs_net_turn_deg": (np.degrees(np.median(np.stack([
-                    np.median(np.abs(body.terms["net_turn"]), axis=1) for body in members]), axis=0)).tolist()
-                    if all("net_turn" in body.terms for body in members) else [math.nan] * self.solutions),
             }
+            if all("net_turn" in body.terms for body in members):  # (not where a cache file predates the term)
+                # how far each body turns: the median over bodies of each body's median |net turn| (degrees)
+                summary[group]["median_abs_net_turn_deg"] = np.degrees(np.median(np.stack([
+                    np.median(np.abs(body.terms["net_turn"]), axis=1) for body in members]), axis=0)).tolist()
         return summary
 
     def to_json(self) -> dict:
