@@ -209,7 +209,7 @@ CASES = {
     "parameter beyond a float": (["render", "{W}/files/huge-params.json", "--body", "gecko", "-o", "{W}/v.gif"], "must be finite numbers", 1),
     "NaN in generations.csv": (["compare", "{W}/nancsv"], "column best: must be a finite number", 1),
     "a fitness weight that is not a number": (["evaluate", "{W}/files/weight-params.json"], "[fitness] distance_weight must be a finite number, got 'x'", 1),
-    "a control period longer than the run's episode": (["evaluate", "{W}/files/period-params.json"], "[simulation] seconds (0.5) must be longer than one control period", 1),
+    "a control period longer than the run's episode": (["evaluate", "{W}/files/period-params.json"], "[simulation] seconds (0.25) must be longer than one control period", 1),
     "unknown top-level key": (["bodies", "show", "{W}/files/extra-key.json"], "unknown top-level key 'colour'", 1),
     "a number as the name": (["bodies", "show", "{W}/files/name42.json"], "name must be a non-empty string, got 42", 1),
     # a body's name names files (the gait video, adapt's default folder): a path in it wrote outside the run
@@ -225,7 +225,7 @@ CASES = {
     "same to bench": (["bench", "--seconds", "0.01"], "longer than one control period", 1),
     "a short episode in a config": (["train", "--preset", "smoke", "--config", "{W}/files/short.toml", "--out", "{W}/new"], "longer than one control period", 1),
     # 14. messages that named the wrong thing
-    "a control period longer than the episode": (["train", "--preset", "smoke", "--config", "{W}/files/long-period.toml", "--out", "{W}/new"], "[simulation] seconds (0.5) must be longer than one control period (100000", 1),
+    "a control period longer than the episode": (["train", "--preset", "smoke", "--config", "{W}/files/long-period.toml", "--out", "{W}/new"], "[simulation] seconds (0.25) must be longer than one control period (100000", 1),
     "no body named": (["bodies", "show", ""], "no body given", 1),
     "manifest without goal": (["report", "{W}/no-goal.toml", "--out", "{W}/r.md", "--models", "{W}/m"], "no goal =", 1),
     "a key outside any section": (["train", "--preset", "smoke", "--config", "{W}/files/top-level.toml", "--out", "{W}/new"], "top-level.toml: popsize is outside any section: put it under [run]", 1),

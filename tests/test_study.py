@@ -69,7 +69,7 @@ machine = "a laptop"
 
 @pytest.fixture(scope="module")
 def study_dir(tmp_path_factory) -> Path:
-    """Five smoke runs (0.5 s episodes, 2 generations of 8) and the manifest that lists them."""
+    """Five smoke runs (0.25 s episodes, 2 generations of 8) and the manifest that lists them."""
     from decloco.cli import main
 
     root = tmp_path_factory.mktemp("study")

@@ -2,7 +2,7 @@
 in the run directory, read back here through each library's own reader; a resume after kill -9
 leaves every tracker with each generation exactly once, with generations.csv's values.
 
-Every run is the smoke preset (8 solutions, 2 bodies, 0.5 s episodes) on one thread, 3 or 4
+Every run is the smoke preset (8 solutions, 2 bodies, 0.25 s episodes) on one thread, 3 or 4
 generations; the trackers' libraries are the `trackers` extra (`make setup` installs it).
 """
 
@@ -104,7 +104,7 @@ def assert_every_generation_once(run: Path, name: str, *, live: tuple[int, ...])
     generations = [int(row["generation"]) for row in rows]
     assert [step for step, _ in series["generation"]] == generations, name
     tolerance = 1e-6 if name == "tensorboard" else 0.0
-    steps = 8 * 2 * 2 * 500  # smoke: popsize x bodies x repeats x physics steps of a 0.5-s episode
+    steps = 8 * 2 * 2 * 250  # smoke: popsize x bodies x repeats x physics steps of a 0.25-s episode
     assert physics_steps_per_generation(load_config(preset="smoke")) == steps
     expected = {"physics/steps": [steps] * len(rows), "physics/steps_total": [g * steps for g in generations],
                 "physics/floor_episodes": [float(row["floor_episodes"]) for row in rows]}

@@ -1,6 +1,6 @@
 """Training (docs/training.md): presets, the run directory, exact resume, refusals, Ray actors.
 
-Every run here is the smoke preset (8 solutions, 2 bodies, 0.5 s episodes) or a variant of it
+Every run here is the smoke preset (8 solutions, 2 bodies, 0.25 s episodes) or a variant of it
 with 3 generations, so the whole file stays within a few minutes on 2 cores.
 """
 
@@ -87,7 +87,7 @@ def test_quick_and_smoke_presets_are_small():
     assert (study.run.popsize, study.run.generations, study.simulation.integrator) == (32, 20, "rk4")
     assert (quick.run.popsize, quick.run.generations) == (32, 60)
     assert quick.fitness != load_config(preset="paper").fitness
-    assert (smoke.run.popsize, smoke.run.generations, smoke.simulation.seconds) == (8, 2, 0.5)
+    assert (smoke.run.popsize, smoke.run.generations, smoke.simulation.seconds) == (8, 2, 0.25)
     assert smoke.run.bodies == ("spider", "gecko") and smoke.run.checkpoint_every == 1
 
 
