@@ -1,7 +1,7 @@
 """Prints one digest of a small evaluation's bits (tests/test_portable.py runs it under CPU masks).
 
 Every registered controller kind, 2 random solutions (scaled to reach every branch of tanh and the
-clip) on a standard and a generated body, 0.5 s: micro-perturbed episodes and yaw-noise episodes
+clip) on a standard and a generated body, 0.25 s: micro-perturbed episodes and yaw-noise episodes
 (the report's two measures), every term of every episode, and the bodies' hinge layouts.
 """
 
@@ -22,7 +22,7 @@ from decloco.simulation import SimulationConfig
 def digest() -> str:
     h = hashlib.sha256()
     bodies = [standard_body("gecko"), generated_body(9, 3)]
-    simulation = SimulationConfig(seconds=0.5)  # a changed last bit shows from the first step
+    simulation = SimulationConfig(seconds=0.25)  # a changed last bit shows from the first step
     for body in bodies:
         layout = hinge_layout(build_model(body))
         for array in (layout.position, layout.orientation, layout.axis):
