@@ -121,7 +121,7 @@ def test_a_disk_that_fills_mid_run_stops_it_in_one_line_and_it_resumes_exactly(s
     """The disk fills while generation 2 runs: one line, the generation-1 checkpoint whole, and
     once there is room a resume equal to a run nothing disturbed."""
     config = tmp_path / "slow.toml"
-    config.write_text(SMOKE3 + "[simulation]\nseconds = 1.0\n")  # generations long enough to fill the disk in one
+    config.write_text(SMOKE3 + "[simulation]\nseconds = 0.5\n")  # generations long enough to fill the disk in one
     undisturbed = tmp_path / "undisturbed"
     done = subprocess.run([*DECLOCO, "train", "--preset", "smoke", "--config", str(config), "--threads", "1",
                            "--out", str(undisturbed)], capture_output=True, text=True)

@@ -555,7 +555,17 @@ def test_shipped_models_load_and_evaluate_to_what_training_recorded():
     assert {p.stem for p in (Path(__file__).parent.parent / "models").glob("*.json")} >= {"decloco", "scn0", "mlp4"}
 
 
+_REPRODUCED: dict[bytes, bool] = {}  # by the model's bytes: the tests below re-run models/wave.json once
+
+
 def reproduces_its_record(path: Path) -> bool:
+    document = path.read_bytes()
+    if document not in _REPRODUCED:
+        _REPRODUCED[document] = _reproduces_its_record(path)
+    return _REPRODUCED[document]
+
+
+def _reproduces_its_record(path: Path) -> bool:
     from decloco.bodies import build_model
     from decloco.evolution.training import SELECTION_STREAM
     from decloco.fitness import evaluate
