@@ -49,10 +49,19 @@ def smoke3(tmp_path_factory) -> Path:
 def reference(tmp_path_factory, smoke3) -> Path:
     """The 3-generation smoke run that nothing disturbed."""
     out = tmp_path_factory.mktemp("runs") / "reference"
-    done = subprocess.run([*DECLOCO, "train", "--preset", "smoke", "--config", str(smoke3), "--threads", "1",
-                           "--out", str(out)], capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
+    train_here("--preset", "smoke", "--config", str(smoke3), "--threads", "1", "--out", str(out))
     return out
+
+
+def train_here(*args: str) -> None:
+    """`decloco train ARGS` in this process, for a run nothing disturbs (a fresh process would only
+    import torch and EvoTorch once more); a failure fails the test."""
+    from decloco.cli import main
+
+    try:
+        main(["train", *args])
+    except SystemExit as exit_:
+        assert not exit_.code, f"decloco train {' '.join(args)} exited {exit_.code}"
 
 
 @pytest.fixture
@@ -123,9 +132,7 @@ def test_a_disk_that_fills_mid_run_stops_it_in_one_line_and_it_resumes_exactly(s
     config = tmp_path / "slow.toml"
     config.write_text(SMOKE3 + "[simulation]\nseconds = 0.5\n")  # generations long enough to fill the disk in one
     undisturbed = tmp_path / "undisturbed"
-    done = subprocess.run([*DECLOCO, "train", "--preset", "smoke", "--config", str(config), "--threads", "1",
-                           "--out", str(undisturbed)], capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
+    train_here("--preset", "smoke", "--config", str(config), "--threads", "1", "--out", str(undisturbed))
     run = small_disk / "run"
     process = subprocess.Popen([*DECLOCO, "train", "--preset", "smoke", "--config", str(config), "--threads", "1",
                                 "--out", str(run)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

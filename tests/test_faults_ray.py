@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from decloco.evolution.rundir import read_checkpoint
-from test_faults import DECLOCO, SMOKE3, comparable, rows, wait_for_checkpoint
+from test_faults import DECLOCO, comparable, rows, train_here, wait_for_checkpoint
 
 pytestmark = pytest.mark.filterwarnings("ignore:`torch.jit.script` is deprecated:DeprecationWarning")
 # Ray's C++ core writes info lines straight to the process's stderr, before any log level applies:
@@ -30,15 +30,14 @@ RAY_NATIVE_INFO = re.compile(r"^\[\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d+ I \d+ \d+\]
 
 @pytest.fixture(scope="module")
 def slow(tmp_path_factory) -> tuple[Path, Path]:
-    """(config, run): a 3-generation smoke run long enough to kill an actor mid-generation, undisturbed
-    (trained once for both clusters)."""
+    """(config, run): a 2-generation smoke run long enough to kill an actor mid-generation, undisturbed
+    (trained once for both clusters). The kill falls in the last generation, so what the resume
+    computes is that generation and the selection."""
     folder = tmp_path_factory.mktemp("slow")
     config = folder / "slow.toml"
-    config.write_text(SMOKE3 + "popsize = 8\n[simulation]\nseconds = 1.5\n")
+    config.write_text("[run]\ngenerations = 2\nread_best_at = 2\npopsize = 8\n[simulation]\nseconds = 1.5\n")
     undisturbed = folder / "undisturbed"
-    done = subprocess.run([*DECLOCO, "train", "--preset", "smoke", "--config", str(config), "--threads", "1",
-                           "--out", str(undisturbed)], capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
+    train_here("--preset", "smoke", "--config", str(config), "--threads", "1", "--out", str(undisturbed))
     return config, undisturbed
 
 
@@ -133,6 +132,6 @@ def test_a_ray_actor_killed_mid_run_stops_it_in_one_line_and_it_resumes_exactly(
         assert resumed.returncode == 0, resumed.stderr[-3000:]
         assert (where in resumed.stdout) == joined, resumed.stdout
     assert rows(run) == rows(undisturbed)
-    assert read_checkpoint(run / "checkpoint.pkl").generation == 3 and (run / "best_gen2.json").exists()
+    assert read_checkpoint(run / "checkpoint.pkl").generation == 2 and (run / "best_gen2.json").exists()
     for name in ("best.json", "best_gen2.json"):
         assert comparable(run, name) == comparable(undisturbed, name)
