@@ -32,6 +32,21 @@ what the three-seed study runs. Two lanes, one thread each; a stopped run resume
 
     .venv/bin/python studies/levers.py run A & .venv/bin/python studies/levers.py run B
     .venv/bin/python studies/levers.py measure     # studies/levers/measures.json and a table
+
+Round 3 (written 2026-12-24, session 27, before its measurement): by that rule no lever was taken
+(``wave-straight`` 50 % against 45 %, a net turn of 48 against 61 deg), but 20 bodies cannot
+separate levers: a share's standard error there is about 11 points. So the same four pilot models,
+untrained further, are measured on 100 fresh development bodies, ``generated:100:6`` (a generator
+seed no run trained on or was measured on: not the round-2 set, the held-out set, nor any pool),
+the same 8 episodes per body::
+
+    .venv/bin/python studies/levers.py measure generated:100:6   # studies/levers/measures-generated-100-6.json
+
+Its rule, the same thresholds with a paired interval: a lever is taken to three seeds when its share
+of bodies at >= 0.15 m is at least the baseline's plus 10 points and the 95 % paired bootstrap
+interval over the bodies of (its share - the baseline's) lies above 0; or when its median net turn
+is at most half the baseline's with a share no lower. Still one seed each: it picks, it does not
+conclude.
 """
 
 from __future__ import annotations
@@ -91,13 +106,15 @@ def net_turns(controller, params, robots, config) -> list[dict]:
     return rows
 
 
-def measure() -> None:
+def measure(dev_set: str = DEV_SET) -> None:
     import decloco
     from decloco.bodies import build_model
     from decloco.controllers import read_params
     from decloco.simulation import SimulationConfig
 
-    robots = [build_model(body) for body in decloco.bodies(DEV_SET)]
+    robots = [build_model(body) for body in decloco.bodies(dev_set)]
+    round_three = dev_set != DEV_SET
+    out = ROOT / ("measures.json" if not round_three else f"measures-{dev_set.replace(':', '-')}.json")
     document = {}
     for name in RUNS:
         best = ROOT / f"{name}-s{SEED}" / "best.json"
@@ -112,14 +129,32 @@ def measure() -> None:
                           "median_turn": float(np.median([row["turn"] for row in rows]))}
         print(f"{name}: share >= 0.15 m {document[name]['share_015']:.0%}, median dx {document[name]['median_dx']:+.3f} m, "
               f"|xy| {document[name]['median_xy']:.3f} m, net turn {document[name]['median_turn']:.0f} deg", flush=True)
-    (ROOT / "measures.json").write_text(json.dumps(document, indent=1) + "\n")
     base = document.get("wave-forward")
     for name, row in document.items():
         if base is None or name == "wave-forward":
             continue
-        taken = (row["share_015"] >= base["share_015"] + 0.10
-                 or (row["median_turn"] <= base["median_turn"] / 2 and row["share_015"] >= base["share_015"]))
+        gain = row["share_015"] >= base["share_015"] + 0.10
+        if round_three:  # the paired interval over the bodies of the share's difference
+            low, high = paired_share_interval(row["bodies"], base["bodies"])
+            row["share_difference_interval"] = [low, high]
+            print(f"{name} - wave-forward: share {row['share_015'] - base['share_015']:+.0%} "
+                  f"[{low:+.0%}, {high:+.0%}]")
+            gain = gain and low > 0
+        taken = gain or (row["median_turn"] <= base["median_turn"] / 2 and row["share_015"] >= base["share_015"])
+        row["taken"] = bool(taken)
         print(f"{name}: {'taken to three seeds' if taken else 'not taken'} by the rule (untested, one seed)")
+    out.write_text(json.dumps(document, indent=1) + "\n")
+
+
+def paired_share_interval(rows: list[dict], base: list[dict], resamples: int = 10_000) -> tuple[float, float]:
+    """95 % percentile bootstrap interval of (share at >= 0.15 m) - (the baseline's), bodies resampled
+    in pairs (the same body under both models)."""
+    assert [row["body"] for row in rows] == [row["body"] for row in base]
+    difference = (np.array([row["dx"] for row in rows]) >= 0.15).astype(float) - \
+        (np.array([row["dx"] for row in base]) >= 0.15)
+    picks = np.random.default_rng(0).integers(0, len(difference), (resamples, len(difference)))
+    low, high = np.percentile(difference[picks].mean(axis=1), [2.5, 97.5])
+    return float(low), float(high)
 
 
 if __name__ == "__main__":
@@ -127,6 +162,6 @@ if __name__ == "__main__":
         for run_name in LANES[sys.argv[2]]:
             train(run_name)
     elif sys.argv[1:2] == ["measure"]:
-        measure()
+        measure(*sys.argv[2:3])
     else:
         sys.exit(__doc__)
