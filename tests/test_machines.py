@@ -32,11 +32,14 @@ def _train(capability: str, *args: str) -> None:
 
 @needs_training
 @pytest.mark.parametrize("algorithm", ["pgpe", "snes"])
-def test_a_run_resumed_under_another_torch_cpu_capability_is_the_run_never_stopped(tmp_path, algorithm):
+def test_a_run_resumed_under_another_torch_cpu_capability_is_the_run_never_stopped(tmp_path, algorithm, run_cli):
+    """Started under torch's plainest kernels (default), resumed under avx2, against the run never
+    stopped in this process (under the capability torch chose here: avx2 or avx512)."""
     config = tmp_path / "c.toml"
     config.write_text(f'[run]\ngenerations = 2\n[optimizer]\nalgorithm = "{algorithm}"\n')
     common = ["--preset", "smoke", "--config", str(config), "--threads", "1"]
-    _train("default", *common, "--out", str(tmp_path / "whole"))
+    code, _, stderr = run_cli("train", *common, "--out", str(tmp_path / "whole"))
+    assert code == 0, stderr
     _train("default", *common, "--generations", "1", "--out", str(tmp_path / "part"))
     _train("avx2", "--resume", str(tmp_path / "part"), "--generations", "2")
     assert _rows(tmp_path / "part") == _rows(tmp_path / "whole")
