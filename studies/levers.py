@@ -146,15 +146,14 @@ def measure(dev_set: str = DEV_SET) -> None:
     out.write_text(json.dumps(document, indent=1) + "\n")
 
 
-def paired_share_interval(rows: list[dict], base: list[dict], resamples: int = 10_000) -> tuple[float, float]:
+def paired_share_interval(rows: list[dict], base: list[dict]) -> tuple[float, float]:
     """95 % percentile bootstrap interval of (share at >= 0.15 m) - (the baseline's), bodies resampled
-    in pairs (the same body under both models)."""
+    in pairs (the same body under both models): the report's own bootstrap."""
+    from decloco.reporting.statistics import _difference, percentile_interval
+
     assert [row["body"] for row in rows] == [row["body"] for row in base]
-    difference = (np.array([row["dx"] for row in rows]) >= 0.15).astype(float) - \
-        (np.array([row["dx"] for row in base]) >= 0.15)
-    picks = np.random.default_rng(0).integers(0, len(difference), (resamples, len(difference)))
-    low, high = np.percentile(difference[picks].mean(axis=1), [2.5, 97.5])
-    return float(low), float(high)
+    walks = [(np.array([row["dx"] for row in side]) >= 0.15).astype(float) for side in (rows, base)]
+    return percentile_interval(tuple(walks), _difference, paired=True)
 
 
 if __name__ == "__main__":
