@@ -405,6 +405,41 @@ def test_a_folder_left_with_only_its_lock_takes_a_new_run_and_a_held_lock_refuse
         assert sorted(path.name for path in used.iterdir()) == [".lock", "notes.txt"]
 
 
+def test_a_folder_left_before_its_first_checkpoint_takes_a_new_run_and_resume_says_so(tmp_path, run_cli):
+    """A training stopped after writing its config and the header of generations.csv, but before
+    the checkpoint of generation 0, leaves what RunDirectory.create writes: nothing to resume, so
+    resume says to train again (one line), and --out takes the folder. With one generation in its
+    CSV, or a file of the user's beside it, the folder is a used one and is refused."""
+    from decloco.evolution.rundir import RunDirectory
+
+    config = load_config(preset="smoke")
+    early = tmp_path / "early"
+    RunDirectory.create(early, config).close()  # what the window leaves: lock, config, CSV header
+    assert sorted(path.name for path in early.iterdir()) == [".lock", "config.toml", "generations.csv"]
+    code, _, err = run_cli("train", "--resume", str(early))
+    assert code == 1 and err.count("\n") == 1 and "stopped before its first checkpoint" in err, err
+    assert f"decloco train --out {early}" in err, err
+    assert sorted(path.name for path in early.iterdir()) == [".lock", "config.toml", "generations.csv"]
+    code, _, err = run_cli("train", "--preset", "smoke", "--threads", "1", "--out", str(early))
+    assert code == 0, err
+    assert read_checkpoint(early / "checkpoint.pkl").generation == 2 and (early / "best.json").is_file()
+
+    for name, extra in (("row", None), ("mine", "notes.txt")):
+        used = tmp_path / name
+        RunDirectory.create(used, config).close()
+        if extra is None:
+            with open(used / "generations.csv", "a") as stream:
+                stream.write("1,0.1\n")  # a generation was written: not a start to throw away
+        else:
+            (used / extra).write_text("mine\n")
+        before = {path.name: path.read_bytes() for path in used.iterdir()}
+        code, _, err = run_cli("train", "--preset", "smoke", "--out", str(used))
+        assert code == 1 and "already exists and is not empty" in err, err
+        assert {path.name: path.read_bytes() for path in used.iterdir()} == before
+        code, _, err = run_cli("train", "--resume", str(used))
+        assert code == 1 and "nothing to resume (is it a decloco run directory?)" in err, err
+
+
 def test_a_run_directory_that_fails_to_write_its_config_lets_go_of_its_lock(tmp_path, monkeypatch):
     """A full disk at the config: the error, and the lock released, so that the same process (a
     notebook) can try the same folder again, and finds it free."""

@@ -316,6 +316,9 @@ def _padded(row: list[str], width: int) -> list[str]:
 def read_checkpoint(path: Path) -> Checkpoint:
     """The checkpoint at ``path``; UserError (one line) if it is missing or not a decloco checkpoint."""
     if not path.exists():
+        if path.parent.is_dir() and never_started(path.parent):
+            raise UserError(f"{path.parent}: its training stopped before its first checkpoint, so nothing to resume; "
+                            f"start it again with decloco train --out {path.parent}")
         raise UserError(f"{path.parent}: no {path.name} in it, so nothing to resume (is it a decloco run directory?)")
     try:
         document = pickle.loads(path.read_bytes())
@@ -341,20 +344,37 @@ def read_checkpoint(path: Path) -> Checkpoint:
 
 def check_new_run_directory(path: str | Path, resume: str = "or continue that run with") -> Path:
     """``path`` if a new run may be written there; UserError otherwise. It may be absent or empty,
-    or hold only the lock file of a process that is gone (one stopped between taking the lock and
-    writing its config): that is no run to resume. ``resume``: how the refusal points to --resume."""
+    or hold what a process that is gone left before its first checkpoint (``never_started``): that
+    is no run to resume. ``resume``: how the refusal points to --resume."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise UserError(f"{path} exists and is not a directory: choose another --out for the run directory")
     if not path.exists():
         return path
     entries = [entry.name for entry in path.iterdir()]
-    if entries == [LOCK_FILE]:
+    if never_started(path, entries):
         _lock(path).close()  # refused while a live process holds it
     elif entries:
         raise UserError(f"{path} already exists and is not empty: choose another --out, "
                         f"{resume} --resume {path}")
     return path
+
+
+def never_started(path: Path, entries: list[str] | None = None) -> bool:
+    """Whether ``path`` holds only what a training leaves before its checkpoint of generation 0:
+    its lock, and perhaps its config and the header of generations.csv (a process stopped between
+    taking the lock and that checkpoint). Nothing of it can be resumed, and nothing in it is a
+    user's: a new run may take the folder (once no live process holds the lock)."""
+    entries = [entry.name for entry in path.iterdir()] if entries is None else entries
+    if LOCK_FILE not in entries or not set(entries) <= {LOCK_FILE, CONFIG_FILE, CSV_FILE}:
+        return False
+    if CSV_FILE not in entries:
+        return True
+    try:
+        lines = [line for line in (path / CSV_FILE).read_text().splitlines() if line.strip()]
+    except (OSError, UnicodeDecodeError):
+        return False
+    return len(lines) <= 1  # the header alone: no generation was written
 
 
 def _lock(path: Path):
