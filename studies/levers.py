@@ -47,6 +47,17 @@ of bodies at >= 0.15 m is at least the baseline's plus 10 points and the 95 % pa
 interval over the bodies of (its share - the baseline's) lies above 0; or when its median net turn
 is at most half the baseline's with a share no lower. Still one seed each: it picks, it does not
 conclude.
+
+The budget lever on the same 100 bodies (written 2026-12-24, session 28, before its measurement):
+every pilot above trains 60 generations; the shipped models/wave.json is the same wave at the
+study's 20 generations on RK4 (the report's pick of its three seeds, so if anything favoured). It is
+measured the same way, beside the pilots::
+
+    .venv/bin/python studies/levers.py reference generated:100:6   # "shipped-wave" in the same file
+
+and the three times the budget counts as a lever that helps when wave-forward's share is at least
+the shipped wave's plus 10 points with the paired interval above 0 (the round-3 rule, the shipped
+wave as the baseline).
 """
 
 from __future__ import annotations
@@ -146,6 +157,36 @@ def measure(dev_set: str = DEV_SET) -> None:
     out.write_text(json.dumps(document, indent=1) + "\n")
 
 
+def reference(dev_set: str) -> None:
+    """models/wave.json (20 generations) measured as the pilots are, into the set's measures file,
+    against wave-forward (60 generations) by the round-3 rule with the shipped wave as baseline."""
+    import decloco
+    from decloco.bodies import build_model
+    from decloco.controllers import read_params
+    from decloco.simulation import SimulationConfig
+
+    out = ROOT / f"measures-{dev_set.replace(':', '-')}.json"
+    document = json.loads(out.read_text())
+    robots = [build_model(body) for body in decloco.bodies(dev_set)]
+    controller, params, _ = read_params(Path(__file__).resolve().parent.parent / "models" / "wave.json")
+    rows = net_turns(controller, params, robots, SimulationConfig())
+    dx = np.array([row["dx"] for row in rows])
+    shipped = {"bodies": rows, "share_015": float(np.mean(dx >= 0.15)), "median_dx": float(np.median(dx)),
+               "median_xy": float(np.median([row["xy"] for row in rows])),
+               "median_turn": float(np.median([row["turn"] for row in rows])), "reference": "models/wave.json"}
+    forward = document["wave-forward"]
+    low, high = paired_share_interval(forward["bodies"], shipped["bodies"])
+    helps = forward["share_015"] >= shipped["share_015"] + 0.10 and low > 0
+    shipped["budget_lever"] = {"difference": forward["share_015"] - shipped["share_015"], "interval": [low, high],
+                               "helps": bool(helps)}
+    document["shipped-wave"] = shipped
+    print(f"shipped-wave: share >= 0.15 m {shipped['share_015']:.0%}, median dx {shipped['median_dx']:+.3f} m, "
+          f"|xy| {shipped['median_xy']:.3f} m, net turn {shipped['median_turn']:.0f} deg")
+    print(f"wave-forward (60 generations) - shipped wave (20): share {forward['share_015'] - shipped['share_015']:+.0%} "
+          f"[{low:+.0%}, {high:+.0%}]: the budget {'helps' if helps else 'does not help'} by the rule")
+    out.write_text(json.dumps(document, indent=1) + "\n")
+
+
 def paired_share_interval(rows: list[dict], base: list[dict]) -> tuple[float, float]:
     """95 % percentile bootstrap interval of (share at >= 0.15 m) - (the baseline's), bodies resampled
     in pairs (the same body under both models): the report's own bootstrap."""
@@ -162,5 +203,7 @@ if __name__ == "__main__":
             train(run_name)
     elif sys.argv[1:2] == ["measure"]:
         measure(*sys.argv[2:3])
+    elif sys.argv[1:2] == ["reference"] and len(sys.argv) == 3:
+        reference(sys.argv[2])
     else:
         sys.exit(__doc__)
