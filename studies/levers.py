@@ -58,6 +58,19 @@ measured the same way, beside the pilots::
 and the three times the budget counts as a lever that helps when wave-forward's share is at least
 the shipped wave's plus 10 points with the paired interval above 0 (the round-3 rule, the shipped
 wave as the baseline).
+
+A portfolio (written 2026-12-24, session 28, before its measurement): the four models that walk
+(the shipped wave, wave-forward, wave-straight, urma-straight) walk different bodies. Per body,
+the one of the four with the highest median dx on the 8 episodes measured above (seed 0) is
+picked, and judged on 8 fresh micro-perturbed RK4 episodes (seed 1), so the pick's luck is not
+counted::
+
+    .venv/bin/python studies/levers.py portfolio generated:100:6   # "portfolio" in the same file
+
+It is a lever worth building (a zero-shot pick among shared controllers on a new body) when its
+share at >= 0.15 m on the fresh episodes is at least the shipped wave's plus 10 points, with the
+paired interval over the bodies above 0. The shipped wave's own share on the fresh episodes is
+measured beside it, so both sides are judged on seed 1.
 """
 
 from __future__ import annotations
@@ -97,15 +110,16 @@ def train(name: str) -> None:
     subprocess.run(command, check=True)
 
 
-def net_turns(controller, params, robots, config) -> list[dict]:
-    """Per body: median dx, |xy| and |net turn| (degrees) over REPEATS perturbed RK4 episodes."""
+def net_turns(controller, params, robots, config, seed: int = SEED) -> list[dict]:
+    """Per body: median dx, |xy| and |net turn| (degrees) over REPEATS perturbed RK4 episodes
+    (the perturbations drawn from ``seed``)."""
     from decloco.simulation import Engine
     from decloco.simulation.perturbation import episode_perturbations
 
     rows = []
     with Engine(robots, config=config, threads=1) as engine:
         for robot in robots:
-            noise = episode_perturbations(robot.body.name, robot.num_hinges, config.num_controls, 1e-4, (SEED,),
+            noise = episode_perturbations(robot.body.name, robot.num_hinges, config.num_controls, 1e-4, (seed,),
                                           REPEATS, 1)
             (episodes,) = engine.run(controller, np.tile(params, (REPEATS, 1)), bodies=[robot.body.name],
                                      target_noise=[noise])
@@ -187,6 +201,55 @@ def reference(dev_set: str) -> None:
     out.write_text(json.dumps(document, indent=1) + "\n")
 
 
+PORTFOLIO = ("shipped-wave", "wave-forward", "wave-straight", "urma-straight")
+
+
+def portfolio(dev_set: str) -> None:
+    """Per body the model of PORTFOLIO with the highest median dx on the measured episodes (seed
+    0), judged on 8 fresh episodes (seed 1) beside the shipped wave on the same fresh episodes."""
+    import decloco
+    from decloco.bodies import build_model
+    from decloco.controllers import read_params
+    from decloco.simulation import SimulationConfig
+
+    out = ROOT / f"measures-{dev_set.replace(':', '-')}.json"
+    document = json.loads(out.read_text())
+    robots = {body.name: build_model(body) for body in decloco.bodies(dev_set)}
+    files = {name: ROOT / f"{name}-s{SEED}" / "best.json" for name in PORTFOLIO}
+    files["shipped-wave"] = Path(__file__).resolve().parent.parent / "models" / "wave.json"
+    models = {name: read_params(path)[:2] for name, path in files.items()}
+    measured = {name: {row["body"]: row["dx"] for row in document[name]["bodies"]} for name in PORTFOLIO}
+    names = [row["body"] for row in document["shipped-wave"]["bodies"]]
+    picks = {body: max(PORTFOLIO, key=lambda name: measured[name][body]) for body in names}  # first on a tie
+    fresh, shipped = [], []
+    for body in names:
+        controller, params = models[picks[body]]
+        (row,) = net_turns(controller, params, [robots[body]], SimulationConfig(), seed=1)
+        fresh.append({**row, "model": picks[body]})
+        controller, params = models["shipped-wave"]
+        (row,) = net_turns(controller, params, [robots[body]], SimulationConfig(), seed=1)
+        shipped.append(row)
+    summary = {}
+    for name, rows in (("portfolio", fresh), ("shipped-wave-fresh", shipped)):
+        dx = np.array([row["dx"] for row in rows])
+        summary[name] = {"bodies": rows, "share_015": float(np.mean(dx >= 0.15)), "median_dx": float(np.median(dx)),
+                         "median_xy": float(np.median([row["xy"] for row in rows])),
+                         "median_turn": float(np.median([row["turn"] for row in rows]))}
+        print(f"{name} (fresh episodes, seed 1): share >= 0.15 m {summary[name]['share_015']:.0%}, median dx "
+              f"{summary[name]['median_dx']:+.3f} m, |xy| {summary[name]['median_xy']:.3f} m, net turn "
+              f"{summary[name]['median_turn']:.0f} deg")
+    low, high = paired_share_interval(fresh, shipped)
+    difference = summary["portfolio"]["share_015"] - summary["shipped-wave-fresh"]["share_015"]
+    worth = difference >= 0.10 and low > 0
+    summary["portfolio"]["against_shipped_wave"] = {"difference": difference, "interval": [low, high],
+                                                    "worth_building": bool(worth)}
+    summary["portfolio"]["picked"] = {name: sum(pick == name for pick in picks.values()) for name in PORTFOLIO}
+    print(f"portfolio - shipped wave: share {difference:+.0%} [{low:+.0%}, {high:+.0%}]: "
+          f"{'worth building' if worth else 'not worth building'} by the rule (untested, one seed each)")
+    document.update(summary)
+    out.write_text(json.dumps(document, indent=1) + "\n")
+
+
 def paired_share_interval(rows: list[dict], base: list[dict]) -> tuple[float, float]:
     """95 % percentile bootstrap interval of (share at >= 0.15 m) - (the baseline's), bodies resampled
     in pairs (the same body under both models): the report's own bootstrap."""
@@ -205,5 +268,7 @@ if __name__ == "__main__":
         measure(*sys.argv[2:3])
     elif sys.argv[1:2] == ["reference"] and len(sys.argv) == 3:
         reference(sys.argv[2])
+    elif sys.argv[1:2] == ["portfolio"] and len(sys.argv) == 3:
+        portfolio(sys.argv[2])
     else:
         sys.exit(__doc__)
