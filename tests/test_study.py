@@ -6,6 +6,7 @@ import dataclasses
 import json
 from pathlib import Path
 
+import matplotlib.image
 import numpy as np
 import pytest
 
@@ -82,8 +83,18 @@ def study_dir(tmp_path_factory) -> Path:
     runs.update({f"fast-s{seed}": ["--config", str(root / "fast.toml"), "--seed", str(seed)] for seed in (0, 1)})
     for name, extra in runs.items():
         main(["train", "--preset", "smoke", "--threads", "2", "--out", str(root / name), *extra])
-    (root / "study.toml").write_text(MANIFEST)
+    (root / "study.toml").write_text(MANIFEST + ADAPTATION.format(folder=PILOT.as_posix()))
     return root
+
+
+# The adaptation pilot's committed runs (studies/adaptation.py): the report reads them, simulates nothing.
+PILOT = Path(__file__).resolve().parent.parent / "studies" / "adaptation" / "pilot"
+ADAPTATION = """
+[adaptation]
+folder = "{folder}"
+pairs = [["generalist-body", "scratch-scn0"]]
+minutes = 2.4
+"""
 
 
 def study_turn(study_dir: Path, run: str) -> float:
@@ -127,6 +138,19 @@ def test_report_writes_the_document_figures_and_models_and_regenerates_them_exac
     assert "| decloco | decloco | spider, gecko (2) | 2 |" in rows[0] and "generated:20:1 (20) | 1 |" in rows[2]
     assert "- decloco: pool − decloco " in aggregates and "The generalist, `models/generalist.json`" in aggregates
     assert "95 % percentile bootstrap interval over seeds" in text
+    # [adaptation]: the pilot's section and curves, from its runs and judged.json, after "Which inputs"
+    adapted = text.split("## A body it has never seen, after 2.4 minutes", 1)[1].split("\n## ", 1)[0]
+    assert text.index("## Which inputs") < text.index("## A body it has never seen") < text.index("## Physics")
+    judged = json.loads((PILOT / "judged.json").read_text())
+    for method in ("generalist-body", "scratch-scn0"):  # each final median: the re-measured one's, over 4 bodies
+        median = np.median([value for key, value in judged.items() if key.startswith(method + "/")])
+        assert f"| {method} | 4 | " in adapted and f"| {median:+.3f} [" in adapted.split(f"| {method} | 4 | ")[1], method
+    assert "**generalist-body against scratch-scn0** (4 bodies, equal steps)" in adapted
+    assert "generalist-all against" not in adapted  # only the pairs it names are compared
+    assert "![Median dx over bodies against physics steps, adapted and from scratch](results/adaptation_curves.png)" \
+        in adapted and "Goal (" not in adapted  # no pilot body is in the transfer set: no held-out goal
+    figure = matplotlib.image.imread(out.parent / "results" / "adaptation_curves.png")
+    assert figure.shape[0] > 200 and figure[..., :3].std() > 0.05  # drawn, not blank
     inputs = text.split("## Which inputs let a shared controller carry to new bodies", 1)[1].split("\n## ", 1)[0]
     assert "| cpg | cpg | Revolve2's CPG network, weights from grid positions | 1 |" in inputs
     assert "| held-out | held-out \\|xy\\| | turn | ≥ 0.15 m |" in inputs
@@ -532,10 +556,24 @@ def test_report_numbers_are_the_runs_re_run(run_cli, study_dir, tmp_path):
     ('[[group]]\nname = "a"\nmachine = 3\nruns = ["decloco-s0"]\n', "machine must say in words what its runs"),
     ('transfer = "generated:3:9"\ntransfer_repeats = 0\n[[group]]\nname = "decloco"\nruns = ["decloco-s0"]\n',
      "transfer_repeats must be a whole number from 1 to"),
+    ('[adaptation]\nfolder = "nowhere"\nminutes = 2\n[[group]]\nname = "decloco"\nruns = ["decloco-s0"]\n',
+     "nowhere: no adaptation study there"),
+    ('[adaptation]\nfolder = "{pilot}"\nminute = 2\n[[group]]\nname = "decloco"\nruns = ["decloco-s0"]\n',
+     "[adaptation]: unknown key 'minute'"),
+    ('[adaptation]\nfolder = "{pilot}"\npairs = [["generalist-body", "scratch-wave"]]\nminutes = 2\n'
+     '[[group]]\nname = "decloco"\nruns = ["decloco-s0"]\n', "no finished run of the method 'scratch-wave'"),
+    ('[adaptation]\nfolder = "{pilot}"\npairs = [["scratch-scn0", "generalist-body"]]\nminutes = 2\n'
+     '[[group]]\nname = "decloco"\nruns = ["decloco-s0"]\n', "must be an adaptation and a search from scratch"),
+    ('[adaptation]\nfolder = "{pilot}"\npairs = "generalist-body"\nminutes = 2\n'
+     '[[group]]\nname = "decloco"\nruns = ["decloco-s0"]\n', "pairs must be a list of [adapted, from scratch]"),
+    ('[adaptation]\nfolder = "{pilot}"\nminutes = 0\n[[group]]\nname = "decloco"\nruns = ["decloco-s0"]\n',
+     "minutes must be the default adaptation's wall time"),
+    ('[adaptation]\nfolder = "decloco-s0"\nminutes = 2\n[[group]]\nname = "decloco"\nruns = ["decloco-s0"]\n',
+     "holds no finished run (METHOD/BODY-sSEED"),
 ])
 def test_a_bad_manifest_is_one_line_and_writes_nothing(run_cli, study_dir, tmp_path, manifest, message):
     path = study_dir / f"bad-{abs(hash(manifest))}.toml"
-    path.write_text(manifest)
+    path.write_text(manifest.replace("{pilot}", PILOT.as_posix()))
     code, _, stderr = run_cli("report", str(path), "--out", str(tmp_path / "r.md"), "--models", str(tmp_path / "m"))
     assert code == 1 and message in stderr and len(stderr.strip().splitlines()) == 1
     assert not (tmp_path / "r.md").exists() and not (tmp_path / "m").exists()

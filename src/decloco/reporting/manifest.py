@@ -32,6 +32,15 @@
     against = "decloco"             # bodies and compared seed by seed with the group it names
     runs = ["implicitfast-s0", "implicitfast-s1"]
 
+    [adaptation]                    # optional: the section "A body it has never seen, after N minutes"
+    folder = "adaptation/study"     # run directories METHOD/BODY-sSEED (studies/adaptation.py), and
+                                    # judged.json beside them if the selected models were re-measured
+    pairs = [["wave", "scratch-wave"]]  # (adapted, from scratch) compared at equal physics steps
+    ceiling = "specialist"          # optional: each body's ceiling, for the goal's clause
+    test = ["babyb", "gecko"]       # optional: the goal's test bodies; its held-out bodies are the
+                                    # folder's bodies in the transfer set
+    minutes = 1.8                   # the default adaptation's wall time on the study's machine
+
 Reading checks every key and every run directory before anything is simulated.
 """
 
@@ -50,7 +59,9 @@ from decloco.simulation.perturbation import DEFAULT_SIGMA
 from decloco.userfiles import read_user_text
 
 ROLES = ("shipped", "generalist", "physics", "baseline", "specialist", "calibration", "previous")
-TOP_KEYS = ("title", "machine", "goal", "paper", "paper_budget", "repeats", "perturb", "transfer", "transfer_repeats", "group")
+TOP_KEYS = ("title", "machine", "goal", "paper", "paper_budget", "repeats", "perturb", "transfer", "transfer_repeats", "group",
+            "adaptation")
+ADAPTATION_KEYS = ("folder", "pairs", "ceiling", "test", "minutes")
 TRANSFER_ROLES = ("shipped", "generalist", "physics")  # groups whose every run is measured on the held-out bodies
 DEFAULT_REPEATS = 16
 GROUP_KEYS = ("name", "role", "label", "runs", "note", "against", "machine")
@@ -71,6 +82,19 @@ class GroupEntry:
 
 
 @dataclass(frozen=True)
+class AdaptationEntry:
+    """The ``[adaptation]`` table: an adaptation study's finished runs, read, and how to compare them."""
+
+    folder: Path
+    methods: dict  # method name -> reporting.adaptation.Method
+    pairs: tuple[tuple[str, str], ...]
+    ceiling: str | None
+    held_out: tuple[str, ...]  # the folder's bodies in the manifest's transfer set
+    test: tuple[str, ...]
+    minutes: float
+
+
+@dataclass(frozen=True)
 class Manifest:
     title: str
     machine: str
@@ -83,6 +107,7 @@ class Manifest:
     transfer_set: str = ""  # the body set that named them, for the report's text
     transfer_repeats: int = DEFAULT_REPEATS  # episodes per held-out body
     paper_budget: tuple[str, ...] = ()  # groups trained with the paper's preset towards its budget
+    adaptation: AdaptationEntry | None = None  # the adaptation study's section; None: no section
 
 
 def read_manifest(path: str | Path) -> Manifest:
@@ -140,11 +165,69 @@ def read_manifest(path: str | Path) -> Manifest:
     if "transfer" not in document and any(group.role in ("generalist", "physics") for group in groups):
         role = next(group.role for group in groups if group.role in ("generalist", "physics"))
         raise UserError(f"{path}: {role} groups are compared on held-out bodies: add transfer = \"BODY SET\"")
+    transfer = _held_out(document.get("transfer"), groups, path)
     return Manifest(str(document.get("title", "Reproduction study")), str(document.get("machine", "not recorded")),
                     goal, paper, tuple(groups), repeats=repeats, perturb=float(perturb) or None,
-                    transfer=_held_out(document.get("transfer"), groups, path),
-                    transfer_set=str(document.get("transfer", "")), transfer_repeats=transfer_repeats,
-                    paper_budget=tuple(dict.fromkeys(budget)))
+                    transfer=transfer, transfer_set=str(document.get("transfer", "")),
+                    transfer_repeats=transfer_repeats, paper_budget=tuple(dict.fromkeys(budget)),
+                    adaptation=_adaptation(document.get("adaptation"), {body.name for body in transfer}, path))
+
+
+def _adaptation(table, transfer: set[str], path: Path) -> AdaptationEntry | None:
+    """The checked ``[adaptation]`` table with its folder's finished runs read (nothing simulated)."""
+    import json
+
+    from decloco.reporting.adaptation import read_adaptation
+
+    if table is None:
+        return None
+    where = f"{path}: [adaptation]"
+    if not isinstance(table, dict):
+        raise UserError(f"{where} must be a table")
+    unknown = set(table) - set(ADAPTATION_KEYS)
+    if unknown:
+        raise UserError(f"{where}: unknown key {sorted(unknown)[0]!r} (known: {', '.join(ADAPTATION_KEYS)})")
+    folder = table.get("folder")
+    if not isinstance(folder, str) or not folder.strip():
+        raise UserError(f"{where}: folder must name the folder of its run directories, got {folder!r}")
+    folder = path.parent / folder
+    judged_file = folder / "judged.json"
+    try:
+        judged = json.loads(judged_file.read_text()) if judged_file.is_file() else {}
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise UserError(f"{judged_file}: not readable as JSON ({type(error).__name__})") from None
+    if not isinstance(judged, dict) or not all(isinstance(value, (int, float)) and not isinstance(value, bool)
+                                               for value in judged.values()):
+        raise UserError(f"{judged_file}: must map METHOD/BODY-sSEED to a median dx")
+    methods = read_adaptation(folder, judged)
+    if not methods:
+        raise UserError(f"{where}: {folder} holds no finished run (METHOD/BODY-sSEED with its selection)")
+    pairs = table.get("pairs", [])
+    if not isinstance(pairs, list) or not all(
+            isinstance(pair, list) and len(pair) == 2 and all(isinstance(name, str) for name in pair) for pair in pairs):
+        raise UserError(f"{where}: pairs must be a list of [adapted, from scratch] method names, got {pairs!r}")
+    ceiling = table.get("ceiling")
+    named = [name for pair in pairs for name in pair] + ([ceiling] if ceiling is not None else [])
+    if ceiling is not None and not isinstance(ceiling, str):
+        raise UserError(f"{where}: ceiling must be a method name, got {ceiling!r}")
+    missing = next((name for name in named if name not in methods), None)
+    if missing is not None:
+        raise UserError(f"{where}: no finished run of the method {missing!r} in {folder} "
+                        f"(there: {', '.join(methods)})")
+    for adapted, scratch in pairs:
+        if not methods[adapted].adapted or methods[scratch].adapted:
+            raise UserError(f"{where}: the pair [{adapted!r}, {scratch!r}] must be an adaptation and a search "
+                            "from scratch, in that order")
+    test = table.get("test", [])
+    if not isinstance(test, list) or not all(isinstance(name, str) for name in test):
+        raise UserError(f"{where}: test must be a list of body names, got {test!r}")
+    minutes = table.get("minutes")
+    if isinstance(minutes, bool) or not isinstance(minutes, (int, float)) or not 0 < minutes < 1e4:
+        raise UserError(f"{where}: minutes must be the default adaptation's wall time in minutes, got {minutes!r}")
+    bodies = {run.body for method in methods.values() for run in method.runs.values()}
+    return AdaptationEntry(folder=folder, methods=methods, pairs=tuple(tuple(pair) for pair in pairs),
+                           ceiling=ceiling, held_out=tuple(sorted(bodies & transfer - set(test))),
+                           test=tuple(test), minutes=float(minutes))
 
 
 def _held_out(selection, groups: list[GroupEntry], path: Path) -> tuple[Body, ...]:

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from decloco.bodies import TEST_BODIES, role
+from decloco.reporting.adaptation import section
 from decloco.reporting.evaluation import TRANSFER_THRESHOLDS_M
 from decloco.reporting.results import GENERALIST_MIN_SEEDS
 from decloco.reporting.statistics import RATIO_MIN_TRAINING_M
@@ -30,7 +31,7 @@ from decloco.reporting.results import Study
 
 
 def document(study: Study, figure_paths: list[Path], manifest_name: str, *,
-             budget_figures: dict[str, list[Path]] | None = None) -> list[str]:
+             budget_figures: dict[str, list[Path]] | None = None, adaptation_figure: Path | None = None) -> list[str]:
     measure = ("a deterministic re-run" if study.perturb is None else
                f"the median over {study.repeats} micro-perturbed re-runs (N(0, {study.perturb:g}) rad on every "
                "joint target, the same draws for every run; docs/measurement.md)")
@@ -46,6 +47,7 @@ def document(study: Study, figure_paths: list[Path], manifest_name: str, *,
     lines += _train_test_section(study)
     lines += _transfer_section(study)
     lines += _inputs_section(study)
+    lines += _adaptation_section(study, adaptation_figure)
     lines += _physics_section(study)
     lines += _budget_section(study, budget_figures or {})
     lines += _specialist_section(study)
@@ -54,6 +56,16 @@ def document(study: Study, figure_paths: list[Path], manifest_name: str, *,
     lines += _compute_section(study)
     lines += _discussion(study)
     return lines
+
+
+def _adaptation_section(study: Study, figure: Path | None) -> list[str]:
+    """"A body it has never seen, after N minutes": the manifest's adaptation study, its runs as
+    they measured themselves (reporting.adaptation; nothing simulated)."""
+    entry = study.adaptation
+    if entry is None:
+        return []
+    return section(entry.methods, list(entry.pairs), entry.ceiling, list(entry.held_out), list(entry.test),
+                   minutes=entry.minutes, figure=figure.as_posix() if figure is not None else None)
 
 
 def _goal_section(study: Study) -> list[str]:

@@ -132,6 +132,7 @@ class Study:
     transfer_repeats: int = 1
     cache: EpisodeCache | None = None  # where the re-runs' episodes were read from and stored
     paper_budget: tuple[str, ...] = ()  # groups trained with the paper's preset towards its budget
+    adaptation: object | None = None  # the manifest's AdaptationEntry: the section on new bodies
 
     def group(self, name: str) -> Group | None:
         return next((group for group in self.groups if group.name == name), None)

@@ -27,6 +27,7 @@ from decloco.controllers import write_params
 from decloco.evolution.rundir import CSV_FILE
 from decloco.evolution.schedule import measured_bodies
 from decloco.reporting import figures, markdown
+from decloco.reporting.adaptation import adaptation_curves
 from decloco.reporting.budget import budget_groups, kinetics
 from decloco.reporting.claims import GENERALIST, SIX, held_out_scores, knows_its_body
 from decloco.reporting.episode_cache import EpisodeCache
@@ -69,7 +70,8 @@ def load_study(manifest: str | Path, *, threads: int | None = None, cache: Episo
         groups.append(group)
     study = Study(entries.title, entries.machine, entries.goal, groups, bodies, paper=entries.paper,
                   repeats=entries.repeats, perturb=entries.perturb, transfer_set=entries.transfer_set,
-                  transfer_repeats=entries.transfer_repeats, cache=cache, paper_budget=entries.paper_budget)
+                  transfer_repeats=entries.transfer_repeats, cache=cache, paper_budget=entries.paper_budget,
+                  adaptation=entries.adaptation)
     if study.perturb is not None:  # how much was luck: the single unperturbed episode of each shipped model
         six = [body for body in every_body if body.name in SIX]
         for group in study.role("shipped") + study.role("previous"):
@@ -128,12 +130,17 @@ def write_results(study: Study, output: Path, *, manifest_name: str) -> list[Pat
     """``output`` (markdown) and its PNG figures in ``output``'s folder under ``results/``."""
     folder = output.parent / "results"
     written, budget = _figures(study, folder), _budget_figures(study, folder)
+    adapted = []
+    if study.adaptation is not None:  # the adaptation study's curves (reporting.adaptation)
+        adapted = figures.save_figure(adaptation_curves(study.adaptation.methods), folder / "adaptation_curves",
+                                      formats=("png",), dpi=80)
     lines = markdown.document(study, [path.relative_to(output.parent) for path in written], manifest_name,
                               budget_figures={name: [path.relative_to(output.parent) for path in paths]
-                                              for name, paths in budget.items()})
+                                              for name, paths in budget.items()},
+                              adaptation_figure=adapted[0].relative_to(output.parent) if adapted else None)
     output.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(output, "\n".join(lines) + "\n")
-    return [output, *written, *(path for paths in budget.values() for path in paths)]
+    return [output, *written, *(path for paths in budget.values() for path in paths), *adapted]
 
 
 def _budget_figures(study: Study, folder: Path) -> dict[str, list[Path]]:
