@@ -71,6 +71,20 @@ It is a lever worth building (a zero-shot pick among shared controllers on a new
 share at >= 0.15 m on the fresh episodes is at least the shipped wave's plus 10 points, with the
 paired interval over the bodies above 0. The shipped wave's own share on the fresh episodes is
 measured beside it, so both sides are judged on seed 1.
+
+On the development set it was (docs/fitness-study.md §12). The same pick on the held-out set
+(written 2026-12-24, session 28, before its measurement; the portfolio's four models were chosen
+on the development set and nothing is tuned here): on each body of ``generated:100:9``, the four
+models' median dx over 8 episodes (seed 0), the best of them judged on 8 fresh episodes (seed 1),
+beside the shipped wave on the same fresh episodes; two lanes of one thread, then the merge::
+
+    .venv/bin/python studies/levers.py held-out LANE 2    # levers/held-out-laneLANE.json
+    .venv/bin/python studies/levers.py held-out-merge 2   # levers/held-out.json and the verdict
+
+Read by the same rule: the pick carries better than the shipped wave when its share at >= 0.15 m
+is at least the wave's plus 10 points with the paired interval above 0. Beside it the share is
+set against issue 38's goal share (50 %), as what a user with a new body gets from a pick, not as
+the goal's verdict (the goal asks for one shared controller); and the median net turn is reported.
 """
 
 from __future__ import annotations
@@ -250,6 +264,66 @@ def portfolio(dev_set: str) -> None:
     out.write_text(json.dumps(document, indent=1) + "\n")
 
 
+HELD_OUT = "generated:100:9"
+
+
+def held_out_lane(lane: int, lanes: int) -> None:
+    """The pick on this lane's share of the held-out bodies (every LANES-th from LANE)."""
+    import decloco
+    from decloco.bodies import build_model
+    from decloco.controllers import read_params
+    from decloco.simulation import SimulationConfig
+
+    files = {name: ROOT / f"{name}-s{SEED}" / "best.json" for name in PORTFOLIO}
+    files["shipped-wave"] = Path(__file__).resolve().parent.parent / "models" / "wave.json"
+    models = {name: read_params(path)[:2] for name, path in files.items()}
+    out = ROOT / f"held-out-lane{lane}.json"
+    done = json.loads(out.read_text()) if out.is_file() else {}
+    for body in decloco.bodies(HELD_OUT)[lane::lanes]:
+        if body.name in done:
+            continue
+        robot = build_model(body)
+        measured = {name: net_turns(*models[name], [robot], SimulationConfig())[0] for name in PORTFOLIO}
+        pick = max(PORTFOLIO, key=lambda name: measured[name]["dx"])  # the first on a tie
+        (shipped,) = net_turns(*models["shipped-wave"], [robot], SimulationConfig(), seed=1)
+        judged = shipped if pick == "shipped-wave" else net_turns(*models[pick], [robot], SimulationConfig(), seed=1)[0]
+        done[body.name] = {"measured": measured, "pick": pick, "judged": judged, "shipped_fresh": shipped}
+        out.write_text(json.dumps(done, indent=1) + "\n")  # a stopped lane goes on from the next body
+        print(f"{body.name}: {pick} {judged['dx']:+.3f} m (shipped wave {shipped['dx']:+.3f} m)", flush=True)
+
+
+def held_out_merge(lanes: int) -> None:
+    import decloco
+
+    done = {}
+    for lane in range(lanes):
+        done.update(json.loads((ROOT / f"held-out-lane{lane}.json").read_text()))
+    names = [body.name for body in decloco.bodies(HELD_OUT)]
+    missing = [name for name in names if name not in done]
+    if missing:
+        sys.exit(f"{len(missing)} held-out bodies not measured yet (first: {missing[0]})")
+    summary = {"set": HELD_OUT, "portfolio": list(PORTFOLIO)}
+    for key, label in (("judged", "pick"), ("shipped_fresh", "shipped-wave")):
+        rows = [{"body": name, **done[name][key]} for name in names]
+        dx = np.array([row["dx"] for row in rows])
+        summary[label] = {"bodies": rows, "share_015": float(np.mean(dx >= 0.15)), "median_dx": float(np.median(dx)),
+                          "median_xy": float(np.median([row["xy"] for row in rows])),
+                          "median_turn": float(np.median([row["turn"] for row in rows]))}
+        print(f"{label} (fresh episodes, seed 1): share >= 0.15 m {summary[label]['share_015']:.0%}, median dx "
+              f"{summary[label]['median_dx']:+.3f} m, |xy| {summary[label]['median_xy']:.3f} m, net turn "
+              f"{summary[label]['median_turn']:.0f} deg")
+    low, high = paired_share_interval(summary["pick"]["bodies"], summary["shipped-wave"]["bodies"])
+    difference = summary["pick"]["share_015"] - summary["shipped-wave"]["share_015"]
+    better = difference >= 0.10 and low > 0
+    summary["pick"]["against_shipped_wave"] = {"difference": difference, "interval": [low, high],
+                                               "carries_better": bool(better)}
+    summary["pick"]["picked"] = {name: sum(done[body]["pick"] == name for body in names) for name in PORTFOLIO}
+    print(f"pick - shipped wave: share {difference:+.0%} [{low:+.0%}, {high:+.0%}]: "
+          f"{'carries better' if better else 'does not carry better'} by the rule; against issue 38's 50 %: "
+          f"{summary['pick']['share_015']:.0%} (a pick among four, not one controller)")
+    (ROOT / "held-out.json").write_text(json.dumps(summary, indent=1) + "\n")
+
+
 def paired_share_interval(rows: list[dict], base: list[dict]) -> tuple[float, float]:
     """95 % percentile bootstrap interval of (share at >= 0.15 m) - (the baseline's), bodies resampled
     in pairs (the same body under both models): the report's own bootstrap."""
@@ -270,5 +344,9 @@ if __name__ == "__main__":
         reference(sys.argv[2])
     elif sys.argv[1:2] == ["portfolio"] and len(sys.argv) == 3:
         portfolio(sys.argv[2])
+    elif sys.argv[1:2] == ["held-out"] and len(sys.argv) == 4:
+        held_out_lane(int(sys.argv[2]), int(sys.argv[3]))
+    elif sys.argv[1:2] == ["held-out-merge"] and len(sys.argv) == 3:
+        held_out_merge(int(sys.argv[2]))
     else:
         sys.exit(__doc__)
