@@ -322,6 +322,23 @@ def test_the_comparison_is_at_equal_steps_and_its_section_says_so(study):
     assert "of 1 held-out bodies" in lines
 
 
+def test_each_budget_gives_the_shares_of_bodies_at_a_quarter_and_half_a_metre_adapted_and_from_scratch():
+    """The pair's table, at each budget: the share of bodies whose last point so far is at 0.25 m
+    and at 0.5 m or more, adapted / from scratch (hand-counted from the curves)."""
+    from decloco.reporting.adaptation import AdaptedRun, Method, section
+
+    M = 1_000_000
+    curves = {"adapted": {"a": ((0, 0.0), (M, 0.3), (2 * M, 0.6)), "b": ((0, 0.0), (M, 0.1), (2 * M, 0.2)),
+                          "c": ((0, 0.0), (M, 0.6), (2 * M, 0.7))},
+              "scratch": {"a": ((M, 0.0), (2 * M, 0.3)), "b": ((M, 0.26), (2 * M, 0.5)), "c": ((M, 0.1), (2 * M, 0.1))}}
+    methods = {name: Method(name, {(body, 0): AdaptedRun(body, 0, curve, curve[-1][1], 2 * M, 1.0,
+                                                         "x" if name == "adapted" else "", "all")
+                                   for body, curve in runs.items()}) for name, runs in curves.items()}
+    rows = [line for line in section(methods, [("adapted", "scratch")], None, [], [], minutes=2)
+            if line.startswith(("| 1.00 M", "| 2.00 M"))]
+    assert [row.rsplit(" | ", 2)[1:] for row in rows] == [["67% / 33%", "33% / 0% |"], ["67% / 67%", "67% / 33% |"]]
+
+
 def test_the_goal_counts_bodies_not_body_seed_pairs():
     """Two seeds a body: a held-out body is there when half its seeds are, and both test bodies
     count once each (with pairs, 3 of 6 held-out pairs and 4 test pairs for 2 bodies: 'not both')."""

@@ -234,14 +234,18 @@ def section(methods: dict[str, Method], pairs: list[tuple[str, str]], ceiling: s
             continue
         comparison = compare(methods[adapted_name], methods[scratch_name])
         lines += [f"**{adapted_name} against {scratch_name}** ({comparison.bodies} bodies, equal steps): "
-                  "the median over bodies of each one's dx, and the median of the per-body difference.", "",
-                  "| steps | adapted | from scratch | difference [95 %] | ≥ 2× from scratch |",
-                  "|---:|---:|---:|---:|---|"]
+                  "the median over bodies of each one's dx, the median of the per-body difference, and the "
+                  "share of the bodies at 0.25 m and at 0.5 m or more, adapted / from scratch.", "",
+                  "| steps | adapted | from scratch | difference [95 %] | ≥ 2× from scratch | ≥ 0.25 m | ≥ 0.5 m |",
+                  "|---:|---:|---:|---:|---|---:|---:|"]
         for budget, ours, theirs, difference, worth in zip(comparison.budgets, comparison.adapted_medians,
                                                           comparison.scratch_medians, comparison.differences,
                                                           comparison.worth):
+            mine, their = shares(methods[adapted_name], budget), shares(methods[scratch_name], budget)
             lines.append(f"| {budget / 1e6:.2f} M | {ours:+.3f} | {theirs:+.3f} | {difference[0]:+.3f} "
-                         f"[{difference[1]:+.3f}, {difference[2]:+.3f}] | {'yes' if worth else 'no'} |")
+                         f"[{difference[1]:+.3f}, {difference[2]:+.3f}] | {'yes' if worth else 'no'} | "
+                         + " | ".join(f"{mine[threshold]:.0%} / {their[threshold]:.0%}" for threshold in THRESHOLDS)
+                         + " |")
         verdict = "met" if all(comparison.worth) or comparison.saves_steps else "not met"
         lines += ["", f"The start is worth something (≥ 2× the from-scratch median at every budget, or the "
                       f"from-scratch final distance within a third of the steps): **{verdict}** "
