@@ -182,7 +182,10 @@ def measure(dev_set: str = DEV_SET) -> None:
         taken = gain or (row["median_turn"] <= base["median_turn"] / 2 and row["share_015"] >= base["share_015"])
         row["taken"] = bool(taken)
         print(f"{name}: {'taken to three seeds' if taken else 'not taken'} by the rule (untested, one seed)")
-    out.write_text(json.dumps(document, indent=1) + "\n")
+    # what `reference` and `portfolio` added to the file stays (they read these rows; re-run them after)
+    kept = {key: value for key, value in (json.loads(out.read_text()) if out.is_file() else {}).items()
+            if key not in RUNS}
+    out.write_text(json.dumps({**document, **kept}, indent=1) + "\n")
 
 
 def reference(dev_set: str) -> None:
