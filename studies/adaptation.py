@@ -164,10 +164,9 @@ def zero_shot(phase: str, source: str, body: str) -> float:
 def methods_of(phase: str):
     """PHASE's finished runs by method (``reporting.adaptation``), each adapted run's curve
     starting at its zero-shot point."""
-    from decloco.reporting.adaptation import read_adaptation
+    from decloco.reporting.adaptation import read_adaptation, read_judged
 
-    cache = ROOT / phase / "judged.json"
-    methods = read_adaptation(ROOT / phase, json.loads(cache.read_text()) if cache.is_file() else {})
+    methods = read_adaptation(ROOT / phase, read_judged(ROOT / phase))
     if phase == "pilot":  # its runs predate the start as a candidate: zero-shot by decloco evaluate
         for name, method in methods.items():
             source = METHODS[phase][name][0]

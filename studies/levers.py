@@ -145,6 +145,31 @@ def net_turns(controller, params, robots, config, seed: int = SEED) -> list[dict
     return rows
 
 
+def summarise(rows: list[dict]) -> dict:
+    """``net_turns``' rows with the set's numbers: the share at >= 0.15 m and the medians over bodies."""
+    dx = np.array([row["dx"] for row in rows])
+    return {"bodies": rows, "share_015": float(np.mean(dx >= 0.15)), "median_dx": float(np.median(dx)),
+            "median_xy": float(np.median([row["xy"] for row in rows])),
+            "median_turn": float(np.median([row["turn"] for row in rows]))}
+
+
+def described(summary: dict) -> str:
+    return (f"share >= 0.15 m {summary['share_015']:.0%}, median dx {summary['median_dx']:+.3f} m, "
+            f"|xy| {summary['median_xy']:.3f} m, net turn {summary['median_turn']:.0f} deg")
+
+
+PORTFOLIO = ("shipped-wave", "wave-forward", "wave-straight", "urma-straight")
+
+
+def portfolio_models() -> dict:
+    """PORTFOLIO's (controller, params): the pilots' selected models and the shipped wave."""
+    from decloco.controllers import read_params
+
+    files = {name: ROOT / f"{name}-s{SEED}" / "best.json" for name in PORTFOLIO if name != "shipped-wave"}
+    files["shipped-wave"] = Path(__file__).resolve().parent.parent / "models" / "wave.json"
+    return {name: read_params(files[name])[:2] for name in PORTFOLIO}
+
+
 def measure(dev_set: str = DEV_SET) -> None:
     import decloco
     from decloco.bodies import build_model
@@ -161,13 +186,8 @@ def measure(dev_set: str = DEV_SET) -> None:
             print(f"{name}: not finished")
             continue
         controller, params, _ = read_params(best)
-        rows = net_turns(controller, params, robots, SimulationConfig())
-        dx = np.array([row["dx"] for row in rows])
-        document[name] = {"bodies": rows, "share_015": float(np.mean(dx >= 0.15)), "median_dx": float(np.median(dx)),
-                          "median_xy": float(np.median([row["xy"] for row in rows])),
-                          "median_turn": float(np.median([row["turn"] for row in rows]))}
-        print(f"{name}: share >= 0.15 m {document[name]['share_015']:.0%}, median dx {document[name]['median_dx']:+.3f} m, "
-              f"|xy| {document[name]['median_xy']:.3f} m, net turn {document[name]['median_turn']:.0f} deg", flush=True)
+        document[name] = summarise(net_turns(controller, params, robots, SimulationConfig()))
+        print(f"{name}: {described(document[name])}", flush=True)
     base = document.get("wave-forward")
     for name, row in document.items():
         if base is None or name == "wave-forward":
@@ -200,25 +220,17 @@ def reference(dev_set: str) -> None:
     document = json.loads(out.read_text())
     robots = [build_model(body) for body in decloco.bodies(dev_set)]
     controller, params, _ = read_params(Path(__file__).resolve().parent.parent / "models" / "wave.json")
-    rows = net_turns(controller, params, robots, SimulationConfig())
-    dx = np.array([row["dx"] for row in rows])
-    shipped = {"bodies": rows, "share_015": float(np.mean(dx >= 0.15)), "median_dx": float(np.median(dx)),
-               "median_xy": float(np.median([row["xy"] for row in rows])),
-               "median_turn": float(np.median([row["turn"] for row in rows])), "reference": "models/wave.json"}
+    shipped = {**summarise(net_turns(controller, params, robots, SimulationConfig())), "reference": "models/wave.json"}
     forward = document["wave-forward"]
     low, high = paired_share_interval(forward["bodies"], shipped["bodies"])
     helps = forward["share_015"] >= shipped["share_015"] + 0.10 and low > 0
     shipped["budget_lever"] = {"difference": forward["share_015"] - shipped["share_015"], "interval": [low, high],
                                "helps": bool(helps)}
     document["shipped-wave"] = shipped
-    print(f"shipped-wave: share >= 0.15 m {shipped['share_015']:.0%}, median dx {shipped['median_dx']:+.3f} m, "
-          f"|xy| {shipped['median_xy']:.3f} m, net turn {shipped['median_turn']:.0f} deg")
+    print(f"shipped-wave: {described(shipped)}")
     print(f"wave-forward (60 generations) - shipped wave (20): share {forward['share_015'] - shipped['share_015']:+.0%} "
           f"[{low:+.0%}, {high:+.0%}]: the budget {'helps' if helps else 'does not help'} by the rule")
     out.write_text(json.dumps(document, indent=1) + "\n")
-
-
-PORTFOLIO = ("shipped-wave", "wave-forward", "wave-straight", "urma-straight")
 
 
 def portfolio(dev_set: str) -> None:
@@ -226,15 +238,12 @@ def portfolio(dev_set: str) -> None:
     0), judged on 8 fresh episodes (seed 1) beside the shipped wave on the same fresh episodes."""
     import decloco
     from decloco.bodies import build_model
-    from decloco.controllers import read_params
     from decloco.simulation import SimulationConfig
 
     out = ROOT / f"measures-{dev_set.replace(':', '-')}.json"
     document = json.loads(out.read_text())
     robots = {body.name: build_model(body) for body in decloco.bodies(dev_set)}
-    files = {name: ROOT / f"{name}-s{SEED}" / "best.json" for name in PORTFOLIO}
-    files["shipped-wave"] = Path(__file__).resolve().parent.parent / "models" / "wave.json"
-    models = {name: read_params(path)[:2] for name, path in files.items()}
+    models = portfolio_models()
     measured = {name: {row["body"]: row["dx"] for row in document[name]["bodies"]} for name in PORTFOLIO}
     names = [row["body"] for row in document["shipped-wave"]["bodies"]]
     picks = {body: max(PORTFOLIO, key=lambda name: measured[name][body]) for body in names}  # first on a tie
@@ -248,13 +257,8 @@ def portfolio(dev_set: str) -> None:
         shipped.append(row)
     summary = {}
     for name, rows in (("portfolio", fresh), ("shipped-wave-fresh", shipped)):
-        dx = np.array([row["dx"] for row in rows])
-        summary[name] = {"bodies": rows, "share_015": float(np.mean(dx >= 0.15)), "median_dx": float(np.median(dx)),
-                         "median_xy": float(np.median([row["xy"] for row in rows])),
-                         "median_turn": float(np.median([row["turn"] for row in rows]))}
-        print(f"{name} (fresh episodes, seed 1): share >= 0.15 m {summary[name]['share_015']:.0%}, median dx "
-              f"{summary[name]['median_dx']:+.3f} m, |xy| {summary[name]['median_xy']:.3f} m, net turn "
-              f"{summary[name]['median_turn']:.0f} deg")
+        summary[name] = summarise(rows)
+        print(f"{name} (fresh episodes, seed 1): {described(summary[name])}")
     low, high = paired_share_interval(fresh, shipped)
     difference = summary["portfolio"]["share_015"] - summary["shipped-wave-fresh"]["share_015"]
     worth = difference >= 0.10 and low > 0
@@ -274,12 +278,9 @@ def held_out_lane(lane: int, lanes: int) -> None:
     """The pick on this lane's share of the held-out bodies (every LANES-th from LANE)."""
     import decloco
     from decloco.bodies import build_model
-    from decloco.controllers import read_params
     from decloco.simulation import SimulationConfig
 
-    files = {name: ROOT / f"{name}-s{SEED}" / "best.json" for name in PORTFOLIO}
-    files["shipped-wave"] = Path(__file__).resolve().parent.parent / "models" / "wave.json"
-    models = {name: read_params(path)[:2] for name, path in files.items()}
+    models = portfolio_models()
     out = ROOT / f"held-out-lane{lane}.json"
     done = json.loads(out.read_text()) if out.is_file() else {}
     for body in decloco.bodies(HELD_OUT)[lane::lanes]:
@@ -307,14 +308,8 @@ def held_out_merge(lanes: int) -> None:
         sys.exit(f"{len(missing)} held-out bodies not measured yet (first: {missing[0]})")
     summary = {"set": HELD_OUT, "portfolio": list(PORTFOLIO)}
     for key, label in (("judged", "pick"), ("shipped_fresh", "shipped-wave")):
-        rows = [{"body": name, **done[name][key]} for name in names]
-        dx = np.array([row["dx"] for row in rows])
-        summary[label] = {"bodies": rows, "share_015": float(np.mean(dx >= 0.15)), "median_dx": float(np.median(dx)),
-                          "median_xy": float(np.median([row["xy"] for row in rows])),
-                          "median_turn": float(np.median([row["turn"] for row in rows]))}
-        print(f"{label} (fresh episodes, seed 1): share >= 0.15 m {summary[label]['share_015']:.0%}, median dx "
-              f"{summary[label]['median_dx']:+.3f} m, |xy| {summary[label]['median_xy']:.3f} m, net turn "
-              f"{summary[label]['median_turn']:.0f} deg")
+        summary[label] = summarise([{"body": name, **done[name][key]} for name in names])
+        print(f"{label} (fresh episodes, seed 1): {described(summary[label])}")
     low, high = paired_share_interval(summary["pick"]["bodies"], summary["shipped-wave"]["bodies"])
     difference = summary["pick"]["share_015"] - summary["shipped-wave"]["share_015"]
     better = difference >= 0.10 and low > 0

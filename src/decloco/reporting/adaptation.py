@@ -72,6 +72,22 @@ class Method:
         return found
 
 
+def read_judged(folder: str | Path) -> dict[str, float]:
+    """``folder``/judged.json ("METHOD/BODY-sSEED" -> the selected model's median dx re-measured on
+    fresh episodes; ``studies/adaptation.py`` writes it), or {} where there is none; UserError names a bad one."""
+    path = Path(folder) / "judged.json"
+    if not path.is_file():
+        return {}
+    try:
+        judged = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise UserError(f"{path}: not readable as JSON ({type(error).__name__})") from None
+    if not isinstance(judged, dict) or not all(isinstance(value, (int, float)) and not isinstance(value, bool)
+                                               for value in judged.values()):
+        raise UserError(f"{path}: must map METHOD/BODY-sSEED to a median dx")
+    return judged
+
+
 def read_adaptation(folder: str | Path, judged: dict[str, float] | None = None) -> dict[str, Method]:
     """Every finished run of ``folder``/METHOD/BODY-sSEED, by method (folder order). judged:
     "METHOD/BODY-sSEED" -> the selected model's median dx re-measured on fresh episodes."""

@@ -85,7 +85,6 @@ class GroupEntry:
 class AdaptationEntry:
     """The ``[adaptation]`` table: an adaptation study's finished runs, read, and how to compare them."""
 
-    folder: Path
     methods: dict  # method name -> reporting.adaptation.Method
     pairs: tuple[tuple[str, str], ...]
     ceiling: str | None
@@ -175,9 +174,7 @@ def read_manifest(path: str | Path) -> Manifest:
 
 def _adaptation(table, transfer: set[str], path: Path) -> AdaptationEntry | None:
     """The checked ``[adaptation]`` table with its folder's finished runs read (nothing simulated)."""
-    import json
-
-    from decloco.reporting.adaptation import read_adaptation
+    from decloco.reporting.adaptation import read_adaptation, read_judged
 
     if table is None:
         return None
@@ -191,15 +188,7 @@ def _adaptation(table, transfer: set[str], path: Path) -> AdaptationEntry | None
     if not isinstance(folder, str) or not folder.strip():
         raise UserError(f"{where}: folder must name the folder of its run directories, got {folder!r}")
     folder = path.parent / folder
-    judged_file = folder / "judged.json"
-    try:
-        judged = json.loads(judged_file.read_text()) if judged_file.is_file() else {}
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise UserError(f"{judged_file}: not readable as JSON ({type(error).__name__})") from None
-    if not isinstance(judged, dict) or not all(isinstance(value, (int, float)) and not isinstance(value, bool)
-                                               for value in judged.values()):
-        raise UserError(f"{judged_file}: must map METHOD/BODY-sSEED to a median dx")
-    methods = read_adaptation(folder, judged)
+    methods = read_adaptation(folder, read_judged(folder))
     if not methods:
         raise UserError(f"{where}: {folder} holds no finished run (METHOD/BODY-sSEED with its selection)")
     pairs = table.get("pairs", [])
@@ -225,7 +214,7 @@ def _adaptation(table, transfer: set[str], path: Path) -> AdaptationEntry | None
     if isinstance(minutes, bool) or not isinstance(minutes, (int, float)) or not 0 < minutes < 1e4:
         raise UserError(f"{where}: minutes must be the default adaptation's wall time in minutes, got {minutes!r}")
     bodies = {run.body for method in methods.values() for run in method.runs.values()}
-    return AdaptationEntry(folder=folder, methods=methods, pairs=tuple(tuple(pair) for pair in pairs),
+    return AdaptationEntry(methods=methods, pairs=tuple(tuple(pair) for pair in pairs),
                            ceiling=ceiling, held_out=tuple(sorted(bodies & transfer - set(test))),
                            test=tuple(test), minutes=float(minutes))
 

@@ -7,6 +7,7 @@ the document (``markdown.py``) read, so those two import these and never the pip
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,6 +15,9 @@ from decloco.fitness import solution_fitness
 from decloco.reporting.episode_cache import EpisodeCache
 from decloco.reporting.evaluation import Report
 from decloco.reporting.runs import Run
+
+if TYPE_CHECKING:
+    from decloco.reporting.manifest import AdaptationEntry
 
 
 @dataclass
@@ -132,7 +136,7 @@ class Study:
     transfer_repeats: int = 1
     cache: EpisodeCache | None = None  # where the re-runs' episodes were read from and stored
     paper_budget: tuple[str, ...] = ()  # groups trained with the paper's preset towards its budget
-    adaptation: object | None = None  # the manifest's AdaptationEntry: the section on new bodies
+    adaptation: AdaptationEntry | None = None  # the manifest's [adaptation]: the section on new bodies
 
     def group(self, name: str) -> Group | None:
         return next((group for group in self.groups if group.name == name), None)
